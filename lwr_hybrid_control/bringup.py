@@ -14,9 +14,9 @@ import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 
+from lwr_hybrid_control import spinning
 from lwr_hybrid_control.controller_node import ControllerNode
 from lwr_hybrid_control.trajectory_node import TrajectoryNode
 from lwr_sim.sim_node import SimNode
@@ -101,7 +101,7 @@ def main(argv=None):
              ControllerNode(parameter_overrides=sim_time)]
     if not args.no_trajectory:
         nodes.append(TrajectoryNode(parameter_overrides=sim_time))
-    executor = EventsExecutor()
+    executor = spinning.make_executor('events')
     for node in nodes:
         executor.add_node(node)
     logger = nodes[0].get_logger()
@@ -112,7 +112,7 @@ def main(argv=None):
         if args.viewer:
             viewer = _spin_with_viewer(executor, viewer, nodes[0].context)
         else:
-            executor.spin()
+            spinning.spin(executor, nodes[0].context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

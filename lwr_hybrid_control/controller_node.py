@@ -17,6 +17,7 @@ Interface (relative names, so a namespace moves everything):
               ~/measured_wrench  geometry_msgs/WrenchStamped measured wrench in compliant_frame
 """
 import math
+import sys
 
 import numpy as np
 import pinocchio as pin
@@ -31,7 +32,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from lwr_hybrid_control import resources
+from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, pose_values, wrench_values
 from lwr_hybrid_control.hybrid_controller import ControllerConfig, HybridController
 from lwr_hybrid_control.robot import TCP_FRAME, RobotModel
@@ -169,6 +170,7 @@ class ControllerNode(Node):
         self._check_bounds({name: self._value(name) for name in _PARAMETERS})
         self._joint_index = None  # message order -> model order, resolved from the first message
         self._joint_names = None  # ... and the message names it was resolved from
+        self._state_time = None   # s, time of the latest accepted joint state (its stamp)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         sensor_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
@@ -298,7 +300,10 @@ class ControllerNode(Node):
         if beyond:
             self.get_logger().warning(f'measured wrench refused: {beyond}', throttle_duration_sec=2.0)
             return
-        self._core.set_measured_wrench(np.array(wrench), self._now())
+        # receipt time on the control loop's time base: the latest joint state's time (free,
+        # and immune to a sensor driver stamping on another clock); the node clock before that
+        received = self._state_time if self._state_time is not None else self._now()
+        self._core.set_measured_wrench(np.array(wrench), received)
 
     def _goal_frame(self, msg, kind):
         if not msg.header.frame_id:     # an empty message: a goal at the base origin / no force
@@ -403,6 +408,7 @@ class ControllerNode(Node):
         time = stamp.sec + stamp.nanosec * 1e-9
         if time == 0.0:
             time = self._now()
+        self._state_time = time
         tau = self._core.step(theta, theta_dot, time)
         self._torque_msg.data = tau.tolist()
         self._torque_pub.publish(self._torque_msg)
@@ -434,10 +440,19 @@ class ControllerNode(Node):
             publisher.publish(fill_wrench(msg, getattr(core, wrench)))
 
 def main(args=None):
+    import argparse
+    from rclpy.utilities import remove_ros_args
+    parser = argparse.ArgumentParser(prog='controller', description='unified impedance and hybrid '
+                                     'force-position controller node')
+    parser.add_argument('--executor', choices=spinning.EXECUTORS, default='events',
+                        help='rclpy executor (default: events)')
     rclpy.init(args=args)
+    options = parser.parse_args(remove_ros_args(args if args is not None else sys.argv)[1:])
     node = ControllerNode()
+    executor = spinning.make_executor(options.executor)
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        spinning.spin(executor, node.context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
@@ -446,6 +461,7 @@ def main(args=None):
         # Ctrl-C inside rclpy's message take surfaces as a RuntimeError once the context is down
         pass
     finally:
+        executor.shutdown()
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

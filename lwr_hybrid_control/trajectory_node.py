@@ -31,7 +31,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.logging import get_logger
 from rclpy.node import Node
 
-from lwr_hybrid_control import resources
+from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.trajectory import CyclicTrajectory
 
 _DOUBLE = ParameterType.PARAMETER_DOUBLE
@@ -201,10 +201,13 @@ def main(args=None):
     """Entry point ``ros2 run lwr_hybrid_control trajectory``; returns the exit code."""
     rclpy.init(args=args)
     node = None
+    executor = None
     code = 0
     try:
         node = TrajectoryNode()
-        rclpy.spin(node)
+        executor = spinning.make_executor('events')
+        executor.add_node(node)
+        spinning.spin(executor, node.context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
@@ -216,6 +219,8 @@ def main(args=None):
         get_logger('trajectory').fatal(f'invalid parameters: {error}')
         code = 1
     finally:
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -560,6 +560,20 @@ class LwrPhysics:
         return (m.tendon_stiffness[self._tendon_ids] * (d.qpos[self._th_adr] - d.qpos[self._q_adr])
                 + m.tendon_damping[self._tendon_ids] * (d.qvel[self._thd_adr] - d.qvel[self._qd_adr]))
 
+    def fill_motor_state(self, theta, theta_dot, tau_J):
+        """Write θ, θ̇ and τ_J (Eq. 3) into three preallocated 7-arrays (the node's hot path)."""
+        d, m = self.data, self.model
+        theta[:] = d.qpos[self._th_adr]
+        theta_dot[:] = d.qvel[self._thd_adr]
+        np.subtract(theta, d.qpos[self._q_adr], out=tau_J)
+        tau_J *= m.tendon_stiffness[self._tendon_ids]
+        tau_J += m.tendon_damping[self._tendon_ids] * (theta_dot - d.qvel[self._qd_adr])
+
+    def fill_link_state(self, q, q_dot):
+        """Write q and q̇ into two preallocated 7-arrays."""
+        q[:] = self.data.qpos[self._q_adr]
+        q_dot[:] = self.data.qvel[self._qd_adr]
+
     @property
     def brakes_engaged(self):
         return self._brakes

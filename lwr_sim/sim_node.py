@@ -36,6 +36,7 @@ moved to the TCP here). Tool-frame wrenches are turned into world axes once, whe
 Rejected messages (wrong length, NaN/Inf, empty, unknown frame) leave the previous command or
 disturbance in force and log a throttled warning that names the reason.
 """
+import array
 import math
 import time
 
@@ -47,14 +48,14 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType, SetParametersResult)
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
-from lwr_hybrid_control import resources
+from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, wrench_values
 from lwr_sim.physics import DISTURBANCE_POINTS, JOINT_NAMES, N_JOINTS, LwrPhysics, SimConfig
 
@@ -172,10 +173,6 @@ def _coerce(parameter):
     return parameter
 
 
-def _stamp(msg_stamp, nanoseconds):
-    msg_stamp.sec, msg_stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
-
-
 class SimNode(Node):
     """The simulator node; ``self.physics`` is the :class:`LwrPhysics` it steps."""
 
@@ -252,16 +249,29 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ messages
     def _make_messages(self):
+        # Reused messages; the JointState arrays are array.array buffers written in place through
+        # numpy views each period (no per-period lists: rclpy copies an array.array field by memcpy)
         self._msg_joint = JointState()
         self._msg_joint.name = list(JOINT_NAMES)
         self._msg_link = JointState()
         self._msg_link.name = list(JOINT_NAMES)
+        self._joint_views = self._attach_arrays(self._msg_joint, ('position', 'velocity', 'effort'))
+        self._link_views = self._attach_arrays(self._msg_link, ('position', 'velocity'))
         self._msg_wrench = WrenchStamped()
         self._msg_wrench.header.frame_id = SENSOR_FRAME
         self._msg_tcp = PoseStamped()
         self._msg_tcp.header.frame_id = BASE_FRAME
         self._msg_clock = ClockMsg()
         self._msg_rtf = Float64()
+
+    @staticmethod
+    def _attach_arrays(msg, fields):
+        views = []
+        for field in fields:
+            buffer = array.array('d', bytes(8 * N_JOINTS))
+            setattr(msg, field, buffer)
+            views.append(np.frombuffer(getattr(msg, field), dtype=float))
+        return views
 
     @property
     def sim_time_ns(self):
@@ -274,31 +284,37 @@ class SimNode(Node):
         return self._command.copy()
 
     def publish_state(self):
-        """Publish the current state (all topics), stamped with the simulated time."""
+        """Publish the current state, stamped with the simulated time: /clock, joint_states and
+        ft_sensor/wrench every period; the evaluation topics ~/link_state and ~/tcp_pose only while
+        somebody subscribes (they cost ~70 us of CPU per period otherwise, benchmarks/bench_all.py)."""
         p = self.physics
         ns = self.sim_time_ns
-        js = self._msg_joint
-        _stamp(js.header.stamp, ns)
-        js.position = p.theta.tolist()
-        js.velocity = p.theta_dot.tolist()
-        js.effort = p.tau_J.tolist()
-        ws = self._msg_wrench
-        _stamp(ws.header.stamp, ns)
-        fill_wrench(ws, p.sensor_wrench().tolist())
-        ls = self._msg_link
-        _stamp(ls.header.stamp, ns)
-        ls.position = p.q.tolist()
-        ls.velocity = p.q_dot.tolist()
-        ps = self._msg_tcp
-        _stamp(ps.header.stamp, ns)
-        position, quat = p.tcp_pose()
-        fill_pose(ps, position.tolist(), quat.tolist())
-        _stamp(self._msg_clock.clock, ns)
+        sec, nanosec = divmod(ns, 1_000_000_000)
+        stamp = self._msg_clock.clock
+        stamp.sec, stamp.nanosec = sec, nanosec
         self._pub_clock.publish(self._msg_clock)
-        self._pub_joint.publish(js)
+        # the wrench before the joint state: a controller stepping on joint_states then acts on the
+        # F/T reading of the same period, not of the one before
+        ws = self._msg_wrench
+        ws.header.stamp = stamp
+        fill_wrench(ws, p.sensor_wrench().tolist())
         self._pub_wrench.publish(ws)
-        self._pub_link.publish(ls)
-        self._pub_tcp.publish(ps)
+        js = self._msg_joint
+        js.header.stamp = stamp
+        position, velocity, effort = self._joint_views
+        p.fill_motor_state(position, velocity, effort)
+        self._pub_joint.publish(js)
+        if self._pub_link.get_subscription_count():
+            ls = self._msg_link
+            ls.header.stamp = stamp
+            p.fill_link_state(*self._link_views)
+            self._pub_link.publish(ls)
+        if self._pub_tcp.get_subscription_count():
+            ps = self._msg_tcp
+            ps.header.stamp = stamp
+            position, quat = p.tcp_pose()
+            fill_pose(ps, position.tolist(), quat.tolist())
+            self._pub_tcp.publish(ps)
         self._last_publish_wall = time.monotonic()
 
     # ------------------------------------------------------------------ stepping
@@ -591,23 +607,11 @@ def make_node(context=None, **overrides):
                    parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
 
 
-def _make_executor(kind):
-    """``events`` (rclpy.experimental.EventsExecutor: ~3x the lock-step throughput of the
-    SingleThreadedExecutor here, see benchmarks/bench_sim.py) or ``single``."""
-    if kind == 'events':
-        try:
-            from rclpy.experimental import EventsExecutor
-            return EventsExecutor()
-        except ImportError:
-            pass
-    return SingleThreadedExecutor()
-
-
 def main(args=None):
     import argparse
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog='sim', description='LWR4 MuJoCo simulator node')
-    parser.add_argument('--executor', choices=('events', 'single'), default='events',
+    parser.add_argument('--executor', choices=spinning.EXECUTORS, default='events',
                         help='rclpy executor (default: events)')
     rclpy.init(args=args)
     options = parser.parse_args(remove_ros_args(args)[1:] if args else
@@ -616,11 +620,9 @@ def main(args=None):
     executor = None
     try:
         node = SimNode()
-        executor = _make_executor(options.executor)
+        executor = spinning.make_executor(options.executor)
         executor.add_node(node)
-        # spin_once in a loop (not spin()): the EventsExecutor's spin() does not return on SIGINT
-        while node.context.ok():
-            executor.spin_once(timeout_sec=0.1)
+        spinning.spin(executor, node.context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, KeyError, FileNotFoundError, ParameterException) as error:
