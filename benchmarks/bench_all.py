@@ -27,7 +27,7 @@ this process over ROS topics, stopped with SIGINT (exit codes and times are repo
         [--layouts inproc,procs] [--sections messaging,lockstep,realtime,compute,breakdown,profile]
 
 What-if of the simulator's catch-up (real time): --sim-max-catch-up N replaces
-sim_node._MAX_CATCH_UP (periods simulated per timer tick when behind, 20) in both layouts.
+sim_node._MAX_CATCH_UP (periods simulated per timer tick when behind, 1) in both layouts.
 
 DDS stays local (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless set); set ROS_DOMAIN_ID to a
 domain of your own: a second simulator on the domain is detected (/clock publishers, clock going
@@ -785,8 +785,8 @@ def realtime_procs(seconds, warmup=3.0, controller_executor='node', py_spy=None,
                     'cpu': meter.result(),
                     'rtf_reports': [round(v, 4) for _, v, rec in monitor.rtf if rec],
                     'monitor_overflow': monitor.overflow, 'domain_check': monitor.crosstalk(),
-                    'controller_executor': 'rclpy.spin (SingleThreadedExecutor, the node main)'
-                                           if controller_executor == 'node' else 'EventsExecutor',
+                    'controller_executor': 'the node main (spinning.spin: EventsExecutor)'
+                                           if controller_executor == 'node' else 'EventsExecutor (bench role)',
                     'load_average_before': load0, 'load_average_after': load_average()})
                 return result
             finally:
@@ -1112,10 +1112,10 @@ def main():
     parser.add_argument('--sections', default='messaging,lockstep,realtime,compute,breakdown,profile')
     parser.add_argument('--sim-max-catch-up', type=int, default=None,
                         help='what-if for the real-time section: replace lwr_sim\'s catch-up limit '
-                             '(sim_node._MAX_CATCH_UP, 20) by this many periods per timer tick')
+                             '(sim_node._MAX_CATCH_UP, 1) by this many periods per timer tick')
     parser.add_argument('--controller-executor', choices=('node', 'events'), default='node',
-                        help="real time, procs: the controller node's own main (rclpy.spin) or the "
-                             'same node under an EventsExecutor (what-if)')
+                        help="real time, procs: the controller node's own main (an EventsExecutor since "
+                             'spinning.py) or the same node under the bench role\'s EventsExecutor')
     parser.add_argument('--role', choices=('pong', 'controller-events', 'sim'), help=argparse.SUPPRESS)
     parser.add_argument('--max-catch-up', type=int, default=20, help=argparse.SUPPRESS)
     parser.add_argument('--message-set', default='minimal', help=argparse.SUPPRESS)
@@ -1161,9 +1161,6 @@ def main():
                     lock = lockstep_inproc(args.lockstep_seconds)
                 else:
                     lock = lockstep_procs(args.lockstep_seconds)
-                    events = lockstep_procs(args.lockstep_seconds, controller_executor='events')
-                    rounds['events_periods_per_s'].append(events['periods_per_s'])
-                    rounds['events_cpu_us_per_period'].append(events['cpu_us_per_period'])
                     rounds['lock_exit'].append(lock['exit'])
                 rounds['periods_per_s'].append(lock['periods_per_s'])
                 rounds['cpu_us_per_period'].append(lock['cpu_us_per_period'])
@@ -1194,10 +1191,6 @@ def main():
                 entry['ratio_to_compute_ceiling'] = entry['periods_per_s'] / ceiling
             if layout == 'procs':
                 entry['exit'] = rounds['lock_exit']
-                result['lockstep']['procs_controller_events'] = {
-                    'periods_per_s': med('events_periods_per_s'),
-                    'cpu_us_per_period': med('events_cpu_us_per_period'),
-                    'rounds_periods_per_s': [round(v) for v in rounds['events_periods_per_s']]}
             result['lockstep'][layout] = entry
     if 'realtime' in sections:
         result['realtime'] = {}
