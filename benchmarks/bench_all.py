@@ -66,7 +66,7 @@ DEFINITIONS = {
                 'over periods k .. k+199 (0.2 s ahead). lwr_sim never runs a period before it is '
                 'due, so the fastest delivery nearby marks the due time; the forward window follows '
                 'the slow phase wander of its 1 ms timer and re-bases after a skip-ahead',
-    'lateness': 'arrival wall time of period k (its /clock message at the observer; in-process '
+    'lateness': 'arrival wall time of period k (its joint_states message at the observer; in-process '
                 "'direct': the return of LwrPhysics.step) minus its due time",
     'late_period': 'lateness > 1 ms: the state of period k appeared after period k+1 had begun '
                    '(late_one_tick: 1-2 ms, i.e. executed one timer tick late; late_more: > 2 ms)',
@@ -330,14 +330,15 @@ def spin_for(executor, seconds, condition=None, step=0.01):
 
 # ----------------------------------------------------------------------------- observers
 class ClockMonitor:
-    """Arrival wall time (perf_counter) and stamp of every /clock message, into preallocated
+    """Arrival wall time (perf_counter) and stamp of every joint_states message (one per simulated
+    period; /clock is decimated by the simulator's clock_period), into preallocated
     (touched) arrays: recording allocates nothing per message. Also the simulator's
     real_time_factor reports, optionally counts motor_torques and watches /rosout for the
     simulator's brake and skip-ahead warnings."""
 
     def __init__(self, node, capacity, count_torques=False, watch_rosout=False, clock=True):
         from rclpy.qos import QoSProfile
-        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64, Float64MultiArray
         self.wall = np.empty(capacity)
         self.wall.fill(np.nan)
@@ -353,8 +354,8 @@ class ClockMonitor:
         self.log_events = collections.Counter()
         self.backwards = 0             # /clock going back: a second simulator on this domain
         self.node = node
-        if clock:                      # lock-step throughput: no extra /clock reader
-            node.create_subscription(Clock, '/clock', self._on_clock, QoSProfile(depth=1000))
+        if clock:                      # lock-step throughput: no extra joint_states reader
+            node.create_subscription(JointState, '/joint_states', self._on_clock, QoSProfile(depth=1000))
         node.create_subscription(Float64, '/lwr_sim/real_time_factor', self._on_rtf, 10)
         if count_torques:
             node.create_subscription(Float64MultiArray, '/motor_torques', self._on_torques,
@@ -364,7 +365,7 @@ class ClockMonitor:
             node.create_subscription(Log, '/rosout', self._on_log, QoSProfile(depth=100))
 
     def _on_clock(self, msg):
-        stamp = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if self.last_stamp_ns is not None and stamp < self.last_stamp_ns:
             self.backwards += 1
         self.last_stamp_ns = stamp
@@ -716,7 +717,7 @@ def realtime_inproc(seconds, warmup=3.0, max_catch_up=None):
             step_wall, step_count = recorder.samples()
             result['direct'] = _direct_summary(deadline_analysis(step_wall, step_count * PERIOD))
             result.update({
-                'observer': '/clock subscriber in the same process and executor',
+                'observer': 'joint_states subscriber in the same process and executor',
                 'sim_max_catch_up': max_catch_up if max_catch_up is not None else 'node default',
                 'answers_per_period': (sim.accepted_commands - commands0) / periods if periods else None,
                 'brake_engagements': recorder.brake_engagements - brakes0,
@@ -773,7 +774,7 @@ def realtime_procs(seconds, warmup=3.0, controller_executor='node', py_spy=None,
                 result.update(deadline_analysis(wall, stamp * 1e-9))
                 periods = result.get('periods_observed', 0) + result.get('unobserved_periods', 0)
                 result.update({
-                    'observer': '/clock subscriber in the benchmark process (a third process)',
+                    'observer': 'joint_states subscriber in the benchmark process (a third process)',
                     'sim_max_catch_up': max_catch_up if max_catch_up is not None else 'node default',
                     'answers_per_period': (monitor.torques_recorded / periods) if periods else None,
                     'sim_log_during_measurement': {k: monitor.log_events[k] - events0.get(k, 0)

@@ -8,7 +8,7 @@ down (ORIENTATION_PRESS), the frictionless table below S (surface_friction 0), z
 Sampled while it runs:
   memory     RSS of the process(es) every second; growth = the highest RSS after the warm-up minus
              the RSS at the end of the warm-up, and the slope of a straight-line fit (MB/min)
-  timing     deadline misses per 10 s window, from the simulator's /clock against wall time
+  timing     deadline misses per 10 s window, from the simulator's joint_states stamps against wall time
              (definitions: bench_all.DEFINITIONS)
   force      the measured wrench along z (/controller/measured_wrench, what the force loop
              regulates) after settling: per 10 s window of simulated time the mean, and the share
@@ -217,7 +217,7 @@ def _run_soak(seconds, layout, context, warmup, tolerance, band, progress, sampl
                 values = [bench_all.rss_mb(p.pid) for p in procs.values()]
                 return sum(v for v in values if v is not None)
         if not bench_all.spin_for(executor, 60.0, lambda: clock.last_stamp_ns is not None):
-            raise RuntimeError('no /clock from the simulator within 60 s')
+            raise RuntimeError('no joint_states from the simulator within 60 s')
         meter = bench_all.CpuMeter([p.pid for p in procs.values()])
         start = time.perf_counter()
         clock.start()

@@ -36,6 +36,12 @@ lwr_sim:
     # cannot see it); 'flange' = on the wrist about the flange, above the sensor: a push on the
     # robot as in Sec. V-C. Wrenches in lwr_tcp / lwr_ft_sensor always act on the tool.
     disturbance_point: tcp
+    # /clock (live): simulated time between two messages [s], rounded to whole control periods;
+    # 0 = every control period. The controller runs on the joint_states stamps and needs none;
+    # the trajectory's 100 Hz timer needs 0.01 s. Each /clock message costs every node with
+    # use_sim_time a callback: at 1 kHz, ~100-180 us of a 1 ms period with all nodes in one
+    # process (benchmarks/bench_all.py).
+    clock_period: 0.01
 
     # --- joints, Eq. 3 (live: joint_stiffness, joint_damping) -------------------------------------
     # Joint stiffness K [Nm/rad] (ASSUMPTION; LWR-class harmonic drives with torque sensors are

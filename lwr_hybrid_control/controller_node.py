@@ -33,6 +33,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from lwr_hybrid_control import resources, spinning
+from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, pose_values, wrench_values
 from lwr_hybrid_control.hybrid_controller import ControllerConfig, HybridController
 from lwr_hybrid_control.robot import TCP_FRAME, RobotModel
@@ -122,6 +123,8 @@ _PARAMETERS = {
                         None),
 }
 
+_DECLARED_TYPES = {name: spec[0] for name, spec in _PARAMETERS.items()}
+
 
 def _reach(robot):
     """Upper bound of the TCP's distance from lwr_base_link in any configuration: the sum of the
@@ -156,6 +159,7 @@ class ControllerNode(Node):
 
     def __init__(self, **node_kwargs):
         super().__init__('controller', **node_kwargs)
+        coerce_overrides(self, _DECLARED_TYPES)      # -p stiffness:="[1500, ...]" means doubles
         defaults = resources.load_node_parameters('controller.yaml', 'controller')
         for name in _PARAMETERS:
             default = defaults[name]
@@ -171,6 +175,7 @@ class ControllerNode(Node):
         self._joint_index = None  # message order -> model order, resolved from the first message
         self._joint_names = None  # ... and the message names it was resolved from
         self._state_time = None   # s, time of the latest accepted joint state (its stamp)
+        self.add_pre_set_parameters_callback(lambda changes: coerce_all(changes, _DECLARED_TYPES))
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         sensor_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)

@@ -9,7 +9,8 @@ Interface (relative names, so a namespace moves everything; ``~`` = ``lwr_sim/``
                                                                project sign (docs/DESIGN.md)
               ~/link_state        sensor_msgs/JointState      link truth q, q_dot (evaluation only)
               ~/tcp_pose          geometry_msgs/PoseStamped   lwr_tcp truth in lwr_base_link
-              /clock              rosgraph_msgs/Clock         simulated time
+              /clock              rosgraph_msgs/Clock         simulated time, every
+                                                               ``clock_period`` (default 10 ms)
               ~/real_time_factor  std_msgs/Float64            achieved sim/wall rate, ~1 Hz
   subscribes  motor_torques       std_msgs/Float64MultiArray  tau_m, 7 values, Nm; held until the
                                                                next one, clipped to the limits
@@ -56,6 +57,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from lwr_hybrid_control import resources, spinning
+from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, wrench_values
 from lwr_sim.physics import DISTURBANCE_POINTS, JOINT_NAMES, N_JOINTS, LwrPhysics, SimConfig
 
@@ -139,8 +141,12 @@ _PARAMETERS['disturbance_point'] = (
     _S, "where a disturbance in lwr_base_link acts: 'tcp' (on the tool, below the F/T sensor: the "
         "sensor reads it with the contact) or 'flange' (on the wrist, above the sensor: a push on "
         "the robot, Sec. V-C)", None, True)
-_NODE_ONLY = {'lockstep', 'real_time_factor', 'command_timeout', 'republish_period',
+_PARAMETERS['clock_period'] = (
+    _D, '/clock: simulated time between messages, s, rounded to whole control periods; 0 = every '
+        'control period', (0.0, 1.0), True)
+_NODE_ONLY = {'clock_period', 'lockstep', 'real_time_factor', 'command_timeout', 'republish_period',
               'disturbance_point'}
+_DECLARED_TYPES = {name: spec[0] for name, spec in _PARAMETERS.items()}
 _TYPE_OF = {_D: Parameter.Type.DOUBLE, _DA: Parameter.Type.DOUBLE_ARRAY, _B: Parameter.Type.BOOL,
             _I: Parameter.Type.INTEGER, _S: Parameter.Type.STRING}
 
@@ -157,28 +163,12 @@ def _descriptor(name):
     return descriptor
 
 
-def _coerce(parameter):
-    """ints for double (array) parameters -> floats, as a user typing ``1`` means ``1.0``."""
-    spec = _PARAMETERS.get(parameter.name)
-    if spec is None:
-        return parameter
-    kind, value = spec[0], parameter.value
-    if kind == _D and parameter.type_ == Parameter.Type.INTEGER:
-        return Parameter(parameter.name, Parameter.Type.DOUBLE, float(value))
-    if kind == _DA and parameter.type_ in (Parameter.Type.INTEGER_ARRAY, Parameter.Type.BYTE_ARRAY) \
-            and len(value) == 0:
-        return Parameter(parameter.name, Parameter.Type.DOUBLE_ARRAY, [])
-    if kind == _DA and parameter.type_ == Parameter.Type.INTEGER_ARRAY:
-        return Parameter(parameter.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in value])
-    return parameter
-
-
 class SimNode(Node):
     """The simulator node; ``self.physics`` is the :class:`LwrPhysics` it steps."""
 
     def __init__(self, node_name=NODE_NAME, *, parameter_overrides=None, **kwargs):
-        overrides = [_coerce(p) for p in (parameter_overrides or [])]
-        super().__init__(node_name, parameter_overrides=overrides, **kwargs)
+        super().__init__(node_name, parameter_overrides=parameter_overrides, **kwargs)
+        coerce_overrides(self, _DECLARED_TYPES)
         defaults = resources.load_node_parameters('sim.yaml', NODE_NAME)
         missing = sorted(set(_PARAMETERS) - set(defaults))
         if missing:
@@ -206,6 +196,7 @@ class SimNode(Node):
         self._command_timeout = float(values['command_timeout'])
         self._disturbance_point = str(values['disturbance_point'])
         self._period_ns = int(round(self.physics.config.control_period * 1e9))
+        self._clock_every = self._clock_decimation(values['clock_period'])
 
         self._command = self.physics.gravity_torques(self.physics.q0)   # lock-step: hold still
         self._have_command = False
@@ -273,6 +264,10 @@ class SimNode(Node):
             views.append(np.frombuffer(getattr(msg, field), dtype=float))
         return views
 
+    def _clock_decimation(self, clock_period):
+        """Control periods per /clock message (>= 1)."""
+        return max(1, int(round(float(clock_period) / self.physics.config.control_period)))
+
     @property
     def sim_time_ns(self):
         """Simulated time in integer nanoseconds (steps * control period)."""
@@ -292,7 +287,8 @@ class SimNode(Node):
         sec, nanosec = divmod(ns, 1_000_000_000)
         stamp = self._msg_clock.clock
         stamp.sec, stamp.nanosec = sec, nanosec
-        self._pub_clock.publish(self._msg_clock)
+        if p.steps % self._clock_every == 0:
+            self._pub_clock.publish(self._msg_clock)
         # the wrench before the joint state: a controller stepping on joint_states then acts on the
         # F/T reading of the same period, not of the one before
         ws = self._msg_wrench
@@ -461,7 +457,7 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ parameters
     def _pre_set(self, parameters):
-        return [_coerce(p) for p in parameters]
+        return coerce_all(parameters, _DECLARED_TYPES)
 
     def _validate(self, parameters):
         changes = {}
@@ -590,6 +586,8 @@ class SimNode(Node):
                 self._command_timeout = float(self.get_parameter('command_timeout').value)
             if 'disturbance_point' in names:
                 self._disturbance_point = str(self.get_parameter('disturbance_point').value)
+            if 'clock_period' in names:
+                self._clock_every = self._clock_decimation(self.get_parameter('clock_period').value)
             if 'real_time_factor' in names:
                 self._real_time_factor = float(self.get_parameter('real_time_factor').value)
                 self._anchor_wall, self._anchor_steps = time.monotonic(), p.steps

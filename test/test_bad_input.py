@@ -14,7 +14,7 @@ What "refused" means here, checked for every case:
   * the torque commands stay finite and within the limits.
 
 "Wrong types where rclpy allows": a parameter can be given any type (rclpy refuses a type other
-than the declared one before the node sees it; the simulator turns integers for doubles into
+than the declared one before the node sees it; both nodes turn integers for doubles into
 doubles on purpose, as a user typing ``1`` means ``1.0``); a message's fields cannot hold a wrong
 type (the generated setters raise in the publisher), and a message of another type on a topic
 name never reaches the subscription (DDS matches publisher and subscription by type), which the
@@ -378,7 +378,8 @@ def _controller_cases():
         (_p('compliant_frame', [HUGE, 0.0, 0.0, 0.0, 0.0, 0.0]), ['compliant_frame', 'reach']),
         (_p('compliant_frame', [0.0, 0.0, 2.0, 0.0, 0.0, 0.0]), ['compliant_frame', 'reach']),
         (_p('compliant_frame', [0.0, 0.0, 0.0, HUGE, 0.0, 0.0]), ['compliant_frame', 'angle']),
-        (_p('compliant_frame', [0, 0, 0, 0, 0, 0]), [_WRONG_TYPE]),
+        (_p('compliant_frame', [0, 0, 5, 0, 0, 0]), ['compliant_frame', 'reach']),   # ints: doubles
+        (_p('compliant_frame', [True] * 6), [_WRONG_TYPE]),
         (_p('compliant_frame', [], _T.DOUBLE_ARRAY), ['compliant_frame', '6 values']),
         (_p('stiffness', [1500.0] * 7), ['stiffness', '6 values']),
         (_p('stiffness', [1500.0, NAN, 1500.0, 200.0, 200.0, 200.0]), ['stiffness', 'NaN']),
@@ -386,14 +387,13 @@ def _controller_cases():
         (_p('stiffness', [HUGE] * 6), ['stiffness', '5000']),
         (_p('stiffness', [1e4, 1500.0, 1500.0, 200.0, 200.0, 200.0]), ['stiffness', '5000']),
         (_p('stiffness', [1500.0] * 3 + [1000.0] * 3), ['stiffness', '300']),
-        (_p('stiffness', [1500, 1500, 500, 200, 200, 200]), [_WRONG_TYPE]),
+        (_p('stiffness', [1500, 1500, 500, 200, 200, 2000]), ['stiffness', '300']),   # ints: doubles
         (_p('stiffness', 'stiff'), [_WRONG_TYPE]),
         (_p('damping_ratio', NAN), ['damping_ratio']),
         (_p('damping_ratio', INF), ['damping_ratio']),
         (_p('damping_ratio', HUGE), ['damping_ratio']),
         (_p('damping_ratio', 7.0), ['damping_ratio']),
         (_p('damping_ratio', -0.1), ['damping_ratio']),
-        (_p('damping_ratio', 1), [_WRONG_TYPE]),
         (_p('damping_ratio', 'critical'), [_WRONG_TYPE]),
         (_p('damping_ratio', [0.7] * 6), [_WRONG_TYPE]),
         (_p('anti_windup', 1), [_WRONG_TYPE]),
@@ -424,7 +424,8 @@ def _controller_cases():
         cases += [(_p(name, [1.0] * 5), [name, '6 values']),
                   (_p(name, [1.0] * 5 + [NAN]), [name, 'NaN']),
                   (_p(name, [-1.0] + [1.0] * 5), [name, '>= 0']),
-                  (_p(name, [1, 1, 1, 1, 1, 1]), [_WRONG_TYPE])]
+                  (_p(name, [1, 1, 1, 1, 1]), [name, '6 values']),    # integers: doubles, 5 of them
+                  (_p(name, [True] * 6), [_WRONG_TYPE])]
     cases += [(_p('force_kp', [HUGE] * 6), ['force_kp', f'<= {MAX_KP:g}']),
               (_p('force_kp', [2.0] * 6), ['force_kp', f'<= {MAX_KP:g}']),
               (_p('force_ki', [HUGE] * 6), ['force_ki', f'<= {MAX_KI:g}']),
@@ -556,6 +557,19 @@ def test_bad_parameters_of_both_nodes_are_refused_with_a_reason_and_nothing_chan
         assert len(tau) >= 200
         _assert_sane(system, tau)
         assert core.fault_count == 0 and not sim._failed
+        # what the controller accepts on purpose: integers for doubles (ros2 param set ... "[1500,
+        # ...]"), taken as the doubles they mean; then the values it had
+        for name, value, expected in (('damping_ratio', 1, 1.0), ('force_kp', [1, 0, 0, 0, 0, 0], [1.0] + [0.0] * 5),
+                                      ('stiffness', [1500, 1500, 1500, 100, 100, 100], [1500.0] * 3 + [100.0] * 3)):
+            before = _value(controller, name)
+            result, = controller.set_parameters([_p(name, value)])
+            assert result.successful, (name, result.reason)
+            assert controller.get_parameter(name).type_ in (Parameter.Type.DOUBLE, Parameter.Type.DOUBLE_ARRAY)
+            assert _same(_value(controller, name), expected)
+            assert _same(getattr(core.config, name), expected)
+            result, = controller.set_parameters([_p(name, before)])
+            assert result.successful, (name, result.reason)
+        assert core.config == config0
         # what the simulator accepts on purpose: integers for doubles, and the edges of its ranges
         for name, value, expected in (('tool_mass', 1, 1.0), ('joint_stiffness', [20000] * 7, [2e4] * 7),
                                       ('tool_mass', 0.3, 0.3),
@@ -645,14 +659,14 @@ def _storm_strategies():
                                           st.lists(st.integers(-3, 3), min_size=6, max_size=6).filter(
                                               lambda v: any(x not in (0, 1) for x in v)))),
                       typed(DA, st.lists(st.floats(0, 1, **_FINITE), min_size=6, max_size=6)))),
-        'stiffness': (typed(DA, _stiffness_valid()),
-                      st.one_of(typed(DA, _stiffness_invalid()), st.just((IA, [1500] * 6)),
-                                st.just((S, '1500')))),
+        'stiffness': (st.one_of(typed(DA, _stiffness_valid()), st.just((IA, [1500, 1500, 1500, 100, 100, 100]))),
+                      st.one_of(typed(DA, _stiffness_invalid()), st.just((S, '1500')),
+                                st.just((IA, [1500] * 6)))),        # doubles, 1500 Nm/rad too stiff
         'compliant_frame': (typed(DA, _frame_valid()), typed(DA, _frame_invalid())),
         'damping_ratio': (typed(D, st.floats(0.4, 2.0, **_FINITE)),
                           st.one_of(typed(D, st.one_of(_BAD_FLOATS, st.floats(5.01, 100.0),
                                                        st.floats(-10.0, -0.01))),
-                                    st.just((Parameter.Type.INTEGER, 1)))),
+                                    st.just((S, 'critical')))),
         'force_kp': (typed(DA, _gains_valid(MAX_KP)),
                      st.one_of(typed(DA, _gains_invalid(MAX_KP)), st.just((DA, [2 * MAX_KP] * 6)))),
         'force_ki': (typed(DA, _gains_valid(MAX_KI)),
@@ -790,3 +804,33 @@ def test_parameter_storm_during_motion(ros_context):
         print('storm:', log)
     finally:
         system.close()
+
+
+def test_integers_for_doubles_at_start_up_are_taken_as_doubles():
+    """``ros2 run ... --ros-args -p stiffness:="[1000, ...]" -p damping_ratio:=1``: YAML types these
+    as integers; both nodes start with the doubles they mean instead of failing to declare."""
+    import os
+    import rclpy
+    from lwr_hybrid_control.controller_node import ControllerNode
+    from lwr_sim.sim_node import SimNode
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']),
+               args=['test', '--ros-args', '-p', 'stiffness:=[1000, 1000, 1000, 50, 50, 50]',
+                     '-p', 'damping_ratio:=1', '-p', 'joint_damping:=[12, 12, 5, 5, 3, 1, 0]',
+                     '-p', 'tool_mass:=1'])
+    nodes = []
+    try:
+        controller = ControllerNode(context=context)
+        nodes.append(controller)
+        assert controller.get_parameter('stiffness').type_ == Parameter.Type.DOUBLE_ARRAY
+        assert list(controller.get_parameter('stiffness').value) == [1000.0] * 3 + [50.0] * 3
+        assert controller._core.config.damping_ratio == 1.0
+        assert tuple(controller._core.config.stiffness) == (1000.0,) * 3 + (50.0,) * 3
+        sim = SimNode(context=context)
+        nodes.append(sim)
+        assert sim.physics.tool_mass == pytest.approx(1.0)
+        assert list(sim.physics.joint_damping) == [12.0, 12.0, 5.0, 5.0, 3.0, 1.0, 0.0]
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.shutdown(context=context)

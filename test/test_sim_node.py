@@ -79,11 +79,15 @@ def test_lockstep_echo_controller_holds_still_one_period_per_command(ros_context
     steps = sim.physics.steps
     # every command advanced exactly one period, and only commands did
     assert steps == sim.accepted_commands and 0 <= peer.sent - steps <= 2
+    # /clock every clock_period (config default 10 ms = 10 periods), on the period grid
+    every = 10
+    assert sim.get_parameter('clock_period').value == pytest.approx(every * PERIOD_NS * 1e-9)
     clock = np.array(peer.clock)
     diffs = np.diff(clock)
-    assert set(diffs.tolist()) <= {0, PERIOD_NS}          # 0 only for a kick-off re-publish
-    assert np.count_nonzero(diffs == PERIOD_NS) >= steps - 10
-    assert clock[-1] <= steps * PERIOD_NS and clock[-1] >= (steps - 5) * PERIOD_NS
+    assert set(diffs.tolist()) <= {0, every * PERIOD_NS}  # 0 only for a kick-off re-publish
+    assert np.all(clock % (every * PERIOD_NS) == 0)
+    assert np.count_nonzero(diffs == every * PERIOD_NS) >= steps // every - 2
+    assert clock[-1] <= steps * PERIOD_NS and clock[-1] >= (steps - every - 5) * PERIOD_NS
     assert sim.physics.time == pytest.approx(steps * 1e-3, abs=1e-12)
     # gravity torques through the elastic joints: the arm holds still (link truth topic)
     q = np.array(peer.links[-1].position)
@@ -229,4 +233,35 @@ def test_disturbance_point_parameter_routes_base_frame_pushes(ros_context):
         assert not refused.successful and 'disturbance_point must be one of tcp, flange' in refused.reason
         assert sim.get_parameter('disturbance_point').value == 'flange'
     finally:
+        sim.destroy_node()
+
+
+def test_clock_every_period_or_decimated_live(ros_context):
+    """clock_period 0: a /clock message per control period; set live to 5 ms: every 5th period;
+    a negative period is refused and the decimation stays."""
+    sim = _sim(ros_context, lockstep=True, clock_period=0.0)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(sim)
+    g = sim.physics.gravity_torques(sim.physics.q0)
+    peer = _Peer(ros_context, reply=lambda state: g)
+    executor.add_node(peer.node)
+    try:
+        _spin_until(executor, lambda: sim.physics.steps >= 100)
+        steps = sim.physics.steps
+        diffs = np.diff(np.array(peer.clock))
+        assert set(diffs.tolist()) <= {0, PERIOD_NS}
+        assert np.count_nonzero(diffs == PERIOD_NS) >= steps - 5
+        result, = sim.set_parameters([Parameter('clock_period', value=0.005)])
+        assert result.successful, result.reason
+        result, = sim.set_parameters([Parameter('clock_period', value=-1.0)])
+        assert not result.successful
+        n = len(peer.clock)
+        _spin_until(executor, lambda: sim.physics.steps >= steps + 200)
+        later = np.array(peer.clock[n + 2:])
+        assert len(later) >= 200 // 5 - 3
+        assert set(np.diff(later).tolist()) <= {0, 5 * PERIOD_NS}
+        assert np.all(later % (5 * PERIOD_NS) == 0)
+    finally:
+        executor.shutdown()
+        peer.node.destroy_node()
         sim.destroy_node()
