@@ -34,6 +34,7 @@ from std_msgs.msg import Float64MultiArray
 
 from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
+from lwr_hybrid_control.throttle import ThrottledLog
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, pose_values, wrench_values
 from lwr_hybrid_control.hybrid_controller import ControllerConfig, HybridController
 from lwr_hybrid_control.robot import TCP_FRAME, RobotModel
@@ -159,6 +160,7 @@ class ControllerNode(Node):
 
     def __init__(self, **node_kwargs):
         super().__init__('controller', **node_kwargs)
+        self._log = ThrottledLog(self)      # throttled reports, cheap when dropped
         coerce_overrides(self, _DECLARED_TYPES)      # -p stiffness:="[1500, ...]" means doubles
         defaults = resources.load_node_parameters('controller.yaml', 'controller')
         for name in _PARAMETERS:
@@ -214,7 +216,7 @@ class ControllerNode(Node):
             try:
                 callback(msg)
             except Exception as error:  # noqa: BLE001 - nothing may escape a callback
-                self.get_logger().error(f'{topic} callback failed: {error!r}', throttle_duration_sec=2.0)
+                self._log.error(f'{topic} callback failed: {error!r}', key=f'{topic} callback', period=2.0)
         return guarded
 
     # --- parameters -------------------------------------------------------------------------
@@ -293,17 +295,17 @@ class ControllerNode(Node):
     # --- inputs -----------------------------------------------------------------------------
     def _on_wrench(self, msg):
         if msg.header.frame_id != 'lwr_ft_sensor':
-            self.get_logger().warning(
+            self._log.warning(
                 f"measured wrench in frame '{msg.header.frame_id}' refused: expected 'lwr_ft_sensor'",
-                throttle_duration_sec=2.0)
+                key='wrench frame', period=2.0)
             return
         wrench = wrench_values(msg)
         if not all(math.isfinite(v) for v in wrench):
-            self.get_logger().warning('measured wrench with NaN/Inf refused', throttle_duration_sec=2.0)
+            self._log.warning('measured wrench with NaN/Inf refused', key='wrench non-finite', period=2.0)
             return
         beyond = _beyond_ft_range(wrench)
         if beyond:
-            self.get_logger().warning(f'measured wrench refused: {beyond}', throttle_duration_sec=2.0)
+            self._log.warning(f'measured wrench refused: {beyond}', key='wrench range', period=2.0)
             return
         # receipt time on the control loop's time base: the latest joint state's time (free,
         # and immune to a sensor driver stamping on another clock); the node clock before that
@@ -312,15 +314,15 @@ class ControllerNode(Node):
 
     def _goal_frame(self, msg, kind):
         if not msg.header.frame_id:     # an empty message: a goal at the base origin / no force
-            self.get_logger().warning(
+            self._log.warning(
                 f"{kind} without frame_id refused: a goal names its frame, '{BASE_FRAME}' or "
-                f"'{COMPLIANT_FRAME}'; the last valid goal stays", throttle_duration_sec=1.0)
+                f"'{COMPLIANT_FRAME}'; the last valid goal stays", key=f'{kind} frame', period=1.0)
             return None
         frame = _GOAL_FRAMES.get(msg.header.frame_id)
         if frame is None:
-            self.get_logger().warning(
+            self._log.warning(
                 f"{kind} in unknown frame '{msg.header.frame_id}' refused: use '{BASE_FRAME}' or "
-                f"'{COMPLIANT_FRAME}'; the last valid goal stays", throttle_duration_sec=1.0)
+                f"'{COMPLIANT_FRAME}'; the last valid goal stays", key=f'{kind} frame', period=1.0)
         return frame
 
     def _on_goal_pose(self, msg):
@@ -335,16 +337,16 @@ class ControllerNode(Node):
                 p = np.asarray(task.compliant_position) + np.asarray(task.compliant_rotation) @ p
             distance = math.hypot(*p)
             if not distance <= self._reach:
-                self.get_logger().warning(
+                self._log.warning(
                     f'goal_pose refused: position {list(position)} is {distance:g} m from {BASE_FRAME}, '
                     f"beyond the arm's reach ({self._reach:.4g} m); the last valid goal stays",
-                    throttle_duration_sec=1.0)
+                    key='goal_pose reach', period=1.0)
                 return
         try:
             self._core.set_goal_pose(*pose_values(msg), frame)
         except ValueError as error:
-            self.get_logger().warning(f'goal_pose refused: {error}; the last valid goal stays',
-                                      throttle_duration_sec=1.0)
+            self._log.warning(f'goal_pose refused: {error}; the last valid goal stays',
+                              key='goal_pose refused', period=1.0)
 
     def _on_goal_wrench(self, msg):
         frame = self._goal_frame(msg, 'goal_wrench')
@@ -353,14 +355,14 @@ class ControllerNode(Node):
         wrench = wrench_values(msg)
         beyond = _beyond_ft_range(wrench) if all(math.isfinite(v) for v in wrench) else ''
         if beyond:
-            self.get_logger().warning(f'goal_wrench refused: {beyond} (a goal the sensor cannot measure '
-                                      'cannot be reached); the last valid goal stays', throttle_duration_sec=1.0)
+            self._log.warning(f'goal_wrench refused: {beyond} (a goal the sensor cannot measure '
+                              'cannot be reached); the last valid goal stays', key='goal_wrench range', period=1.0)
             return
         try:
             self._core.set_goal_wrench(wrench_values(msg), frame)
         except ValueError as error:
-            self.get_logger().warning(f'goal_wrench refused: {error}; the last valid goal stays',
-                                      throttle_duration_sec=1.0)
+            self._log.warning(f'goal_wrench refused: {error}; the last valid goal stays',
+                              key='goal_wrench refused', period=1.0)
 
     def _now(self):
         return self.get_clock().now().nanoseconds * 1e-9
@@ -387,9 +389,9 @@ class ControllerNode(Node):
         """One control period per joint state (the simulator's lock-step relies on it)."""
         n = len(msg.position)
         if n != 7 or len(msg.velocity) != 7:
-            self.get_logger().warning(
+            self._log.warning(
                 f'joint_states with {n} positions and {len(msg.velocity)} velocities refused: expected 7 each',
-                throttle_duration_sec=2.0)
+                key='joint_states length', period=2.0)
             return
         names = msg.name
         if self._joint_index is None or names != self._joint_names:
@@ -397,17 +399,17 @@ class ControllerNode(Node):
             # them: a JointState may list the joints in another order each time)
             index = self._resolve_joint_order(msg) if len(names) == 7 else np.arange(7)
             if index is None:
-                self.get_logger().warning(f'joint_states names {list(names)} do not match '
-                                          f'{self._robot.joint_names}', throttle_duration_sec=2.0)
+                self._log.warning(f'joint_states names {list(names)} do not match '
+                                  f'{self._robot.joint_names}', key='joint_states names', period=2.0)
                 return
             self._joint_index, self._joint_names = index, list(names)
         theta = np.asarray(msg.position, dtype=float)[self._joint_index]
         theta_dot = np.asarray(msg.velocity, dtype=float)[self._joint_index]
         if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(theta_dot))):
-            self.get_logger().warning('joint_states with NaN/Inf refused', throttle_duration_sec=2.0)
+            self._log.warning('joint_states with NaN/Inf refused', key='joint_states non-finite', period=2.0)
             return
         if not (np.all(np.abs(theta) <= JOINT_POSITION_RANGE) and np.all(np.abs(theta_dot) <= JOINT_SPEED_RANGE)):
-            self.get_logger().warning(self._implausible_joint_state(theta, theta_dot), throttle_duration_sec=2.0)
+            self._log.warning(self._implausible_joint_state(theta, theta_dot), key='joint_states range', period=2.0)
             return
         stamp = msg.header.stamp
         time = stamp.sec + stamp.nanosec * 1e-9
@@ -418,8 +420,8 @@ class ControllerNode(Node):
         self._torque_msg.data = tau.tolist()
         self._torque_pub.publish(self._torque_msg)
         if self._core.ft_stale:
-            self.get_logger().warning('no F/T data within ft_timeout: force loop frozen',
-                                      throttle_duration_sec=2.0)
+            self._log.warning('no F/T data within ft_timeout: force loop frozen',
+                              key='ft stale', period=2.0)
         self._publish_inspection(stamp)
 
     # --- outputs ----------------------------------------------------------------------------

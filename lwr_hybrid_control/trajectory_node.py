@@ -33,6 +33,7 @@ from rclpy.node import Node
 
 from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.trajectory import CyclicTrajectory
+from lwr_hybrid_control.throttle import ThrottledLog
 
 _DOUBLE = ParameterType.PARAMETER_DOUBLE
 # name -> (type, description, range)
@@ -91,6 +92,7 @@ class TrajectoryNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('trajectory', **kwargs)
+        self._log = ThrottledLog(self)      # throttled reports, cheap when dropped
         defaults = resources.load_node_parameters('trajectory.yaml', 'trajectory')
         for name in _PARAMETERS:
             self.declare_parameter(name, defaults[name], _descriptor(name))
@@ -166,8 +168,8 @@ class TrajectoryNode(Node):
     def _on_timer(self):
         now = self.get_clock().now()
         if now.nanoseconds == 0:
-            self.get_logger().info('waiting for the clock (ROS time is zero)',
-                                   throttle_duration_sec=_LOG_PERIOD)
+            self._log.info('waiting for the clock (ROS time is zero)', key='no clock',
+                           period=_LOG_PERIOD)
             return
         if self._start is None:
             self._start = now
@@ -193,8 +195,8 @@ class TrajectoryNode(Node):
         elif t >= 0.0:
             segment = int(t // self._trajectory.segment_duration)
             start, end = self._trajectory.segment_waypoints(segment)
-            self.get_logger().info(f't = {t:.1f} s, segment {segment}: waypoint {start} -> {end}',
-                                   throttle_duration_sec=_LOG_PERIOD)
+            self._log.info(f't = {t:.1f} s, segment {segment}: waypoint {start} -> {end}',
+                           key='progress', period=_LOG_PERIOD)
 
 
 def main(args=None):

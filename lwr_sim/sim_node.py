@@ -58,6 +58,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
+from lwr_hybrid_control.throttle import ThrottledLog
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, wrench_values
 from lwr_sim.physics import DISTURBANCE_POINTS, JOINT_NAMES, N_JOINTS, LwrPhysics, SimConfig
 
@@ -168,6 +169,7 @@ class SimNode(Node):
 
     def __init__(self, node_name=NODE_NAME, *, parameter_overrides=None, **kwargs):
         super().__init__(node_name, parameter_overrides=parameter_overrides, **kwargs)
+        self._log = ThrottledLog(self)      # throttled reports, cheap when dropped
         coerce_overrides(self, _DECLARED_TYPES)
         defaults = resources.load_node_parameters('sim.yaml', NODE_NAME)
         missing = sorted(set(_PARAMETERS) - set(defaults))
@@ -335,9 +337,9 @@ class SimNode(Node):
                                            / self.physics.config.control_period)
             behind = due - self.physics.steps
             if behind > _MAX_CATCH_UP:
-                self.get_logger().warning(
+                self._log.warning(
                     f'real time: {behind} control periods behind the wall clock; skipping ahead '
-                    '(achieved rate below the requested one)', throttle_duration_sec=_WARN_PERIOD)
+                    '(achieved rate below the requested one)', key='skip ahead', period=_WARN_PERIOD)
                 behind = _MAX_CATCH_UP
                 self._anchor_wall, self._anchor_steps = now, self.physics.steps + behind
             for _ in range(max(0, behind)):
@@ -346,7 +348,7 @@ class SimNode(Node):
                     return
                 self.publish_state()
         except Exception as error:  # noqa: BLE001 - nothing may escape a callback
-            self.get_logger().error(f'pacing failed: {error!r}', throttle_duration_sec=_WARN_PERIOD)
+            self._log.error(f'pacing failed: {error!r}', key='pace failed', period=_WARN_PERIOD)
 
     def _check_command_timeout(self, now):
         if self.physics.brakes_engaged:
@@ -361,8 +363,8 @@ class SimNode(Node):
             if time.monotonic() - self._last_publish_wall >= 0.9 * self._republish_period:
                 self.publish_state()
         except Exception as error:  # noqa: BLE001
-            self.get_logger().error(f're-publish failed: {error!r}',
-                                    throttle_duration_sec=_WARN_PERIOD)
+            self._log.error(f're-publish failed: {error!r}',
+                            key='republish', period=_WARN_PERIOD)
 
     def _report_rate(self):
         try:
@@ -374,13 +376,13 @@ class SimNode(Node):
                 self._pub_rtf.publish(self._msg_rtf)
             self._rtf_wall, self._rtf_steps = now, steps
         except Exception as error:  # noqa: BLE001
-            self.get_logger().error(f'rate report failed: {error!r}',
-                                    throttle_duration_sec=_WARN_PERIOD)
+            self._log.error(f'rate report failed: {error!r}',
+                            key='report_rate', period=_WARN_PERIOD)
 
     # ------------------------------------------------------------------ subscriptions
     def _reject(self, what, reason):
-        self.get_logger().warning(f'{what} rejected: {reason}; the previous one stays in force',
-                                  throttle_duration_sec=_WARN_PERIOD)
+        self._log.warning(f'{what} rejected: {reason}; the previous one stays in force',
+                          key=f'reject {what}', period=_WARN_PERIOD)
 
     def _on_torques(self, msg):
         try:
@@ -410,8 +412,8 @@ class SimNode(Node):
                 self.physics.release_brakes()
                 self.get_logger().info('motor_torques received: brakes released')
         except Exception as error:  # noqa: BLE001
-            self.get_logger().error(f'motor_torques callback failed: {error!r}',
-                                    throttle_duration_sec=_WARN_PERIOD)
+            self._log.error(f'motor_torques callback failed: {error!r}',
+                            key='on_torques', period=_WARN_PERIOD)
         return None
 
     def _on_disturbance(self, msg):
@@ -439,8 +441,8 @@ class SimNode(Node):
             else:
                 self.physics.set_disturbance(self._to_world_at_tcp(w, frame))
         except Exception as error:  # noqa: BLE001
-            self.get_logger().error(f'disturbance callback failed: {error!r}',
-                                    throttle_duration_sec=_WARN_PERIOD)
+            self._log.error(f'disturbance callback failed: {error!r}',
+                            key='on_disturbance', period=_WARN_PERIOD)
         return None
 
     def _to_world_at_tcp(self, wrench, frame):

@@ -7,12 +7,18 @@ rcutils_logger._internal_callers.append(__file__)
 
 
 class LogSpy:
-    """Records what a node logs (before rclpy's throttling) and passes it on."""
+    """Records what a node logs and passes it on: every attempt of its throttled reports
+    (``node._log``, lwr_hybrid_control.throttle.ThrottledLog, before it drops repeats) and
+    everything that reaches its rclpy logger (a throttled report that got through is recorded
+    twice; the tests look for words, they do not count)."""
 
     def __init__(self, node):
         self._logger = node.get_logger()
         self.records = []
         node.get_logger = lambda: self
+        throttled = getattr(node, '_log', None)
+        if throttled is not None:
+            throttled.observers.append(lambda level, message: self.records.append((level, str(message))))
 
     def _record(level):
         def log(self, message, *args, **kwargs):
