@@ -215,6 +215,23 @@ def _quaternion(R):
     return -q if q[3] < 0.0 else q
 
 
+def _force_axes(task_filter, part):
+    """Base-frame unit vectors of the force-controlled (``part`` = slice(0, 3)) or torque-
+    controlled (slice(3, 6)) axes of the compliant frame of ``task_filter``, as columns."""
+    selected = np.asarray(task_filter.selection_vector)[part].astype(bool)
+    return np.asarray(task_filter.compliant_rotation)[:, selected]
+
+
+def _common_projector(A, B, tolerance=1e-9):
+    """Orthogonal projector (3x3) onto the intersection of the spans of the orthonormal columns
+    of ``A`` and ``B`` (the principal directions with cosine 1)."""
+    if A.shape[1] == 0 or B.shape[1] == 0:
+        return np.zeros((3, 3))
+    U, cosines, _ = np.linalg.svd(A.T @ B)
+    common = A @ U[:, :cosines.size][:, cosines > 1.0 - tolerance]
+    return common @ common.T
+
+
 class HybridController:
     """The controller core the ROS node wraps (see the module docstring for one period)."""
 
@@ -376,10 +393,30 @@ class HybridController:
         self._force_about_origin = new_mode == 'compliant_origin'
         if self._started:
             self._start_twist_blend(self.config.force_fade_time)
-            # re-anchor the task at the current TCP pose (no jump: the setpoint is continuous)
-            self._filter.set_reference(self.tcp_position, self.tcp_rotation)
+            # re-anchor the task at the current TCP pose (no jump: the setpoint is continuous),
+            # except along the directions force-controlled before and after the change
+            self._filter.set_reference(*self._reanchor_pose(old_filter, new_filter))
             self._refilter_goal_pose()
             self._refilter_goal_wrench()
+
+    def _reanchor_pose(self, old_filter, new_filter):
+        """The new task's reference: the TCP pose, but along the directions that are force-
+        (torque-) controlled in both the old and the new task it keeps the setpoint's offset.
+
+        Along a force-controlled axis the filtered goal is the reference, and in contact the
+        setpoint x_d sits off the TCP: its spring K_x (x_d - x) is part of the press the PI loop
+        balances (12.5 N at 500 N/m, 2.5 cm above the plate, Sec. V-C). Anchored at the TCP, x_d
+        slid onto the TCP, the preload vanished and the contact force rose by it (10 -> 20.9 N)
+        until the integrator caught up (~1 s). A motion axis turning into a force axis anchors at
+        the TCP: the robot stays where it is."""
+        p, R = self.tcp_position, self.tcp_rotation
+        if old_filter is None:
+            return p, R
+        keep_t, keep_r = (_common_projector(_force_axes(old_filter, part), _force_axes(new_filter, part))
+                          for part in (slice(0, 3), slice(3, 6)))
+        position = p + keep_t @ (self.setpoint_position - p)
+        rotation = pin.exp3(keep_r @ pin.log3(self.setpoint_rotation @ R.T)) @ R
+        return position, rotation
 
     # ------------------------------------------------------------------ goals and measurements
     def set_goal_pose(self, position, quaternion_xyzw, frame='base'):

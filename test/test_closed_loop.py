@@ -14,6 +14,7 @@ import math
 import numpy as np
 import pytest
 from geometry_msgs.msg import WrenchStamped
+from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
 from support import sample
@@ -290,6 +291,33 @@ def test_selection_vector_change_mid_motion_is_bumpless(ros_context):
 
 
 # --------------------------------------------------------------------------- 5. bad input
+
+
+def test_task_changes_while_pressing_keep_the_contact_force(ros_context):
+    """In contact with 10 N, the selection vector gains x, then the compliant frame turns 30 deg
+    about z and moves: the task re-anchors at the setpoint, whose spring preload against the
+    plate (K_z * 2.5 cm = 12.5 N here) stays; the press stays at 10 N throughout. (Re-anchored
+    at the TCP pose it peaked at 20.9 N and took ~1 s to come back.)"""
+    system = _press_system(ros_context)
+    try:
+        _run(system, 0.05)
+        system.publish_goal_wrench([0.0, 0.0, 10.0, 0.0, 0.0, 0.0])
+        _run(system, 2.0)
+        core = system.controller._core
+        preload = core.setpoint_position[2] - _tcp(system)[0][2]
+        assert preload > 0.02                          # x_d is 2.5 cm above the pressing TCP
+        forces = []
+        for change in ([Parameter('selection_vector', value=[1, 0, 1, 0, 0, 0])],
+                       [Parameter('compliant_frame', value=[-0.3, 0.1, 0.6, 0.0, 0.0, math.radians(30.0)])]):
+            result, = system.controller.set_parameters(change)
+            assert result.successful, result.reason
+            _, force = _contact_forces(system, system.sim_time + 1.0)
+            forces.append(force)
+        force = np.concatenate(forces)
+        assert force[:, 2].min() > 9.5 and force[:, 2].max() < 10.5
+        assert core.setpoint_position[2] - _tcp(system)[0][2] == pytest.approx(preload, abs=1e-3)
+    finally:
+        system.close()
 
 
 def test_bad_input_is_refused_and_the_robot_keeps_still(ros_context):

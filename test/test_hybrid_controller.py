@@ -555,3 +555,34 @@ def test_torques_are_finite_and_within_limits_for_any_state_and_goal(robot, data
         assert tau.shape == (7,)
         assert np.all(np.isfinite(tau))
         assert np.all(np.abs(tau) <= controller._torque_limits)
+
+
+def test_common_projector_spans_the_shared_directions():
+    from lwr_hybrid_control.hybrid_controller import _common_projector
+    e = np.eye(3)
+    np.testing.assert_allclose(_common_projector(e[:, [2]], e[:, [0, 2]]), np.diag([0.0, 0.0, 1.0]), atol=1e-12)
+    np.testing.assert_allclose(_common_projector(e[:, [0, 1]], e[:, [2]]), np.zeros((3, 3)), atol=1e-12)
+    np.testing.assert_allclose(_common_projector(e, e[:, :0]), np.zeros((3, 3)))
+    R = spatial.rpy_to_matrix([0.0, 0.0, 0.5])                 # x-y plane turned about z
+    np.testing.assert_allclose(_common_projector(e[:, [0, 1]], R[:, [0, 1]]), np.diag([1.0, 1.0, 0.0]), atol=1e-9)
+    np.testing.assert_allclose(_common_projector(e[:, [0]], R[:, [0]]), np.zeros((3, 3)), atol=1e-12)
+
+
+def test_a_task_change_keeps_the_setpoint_offset_only_along_axes_force_controlled_before_and_after(robot):
+    """Re-anchoring: along z (force-controlled before and after) the reference keeps the setpoint
+    (its spring preload against a plate stays); along x (motion before, force after) and y it is
+    the TCP."""
+    controller = make(robot, selection_vector=Z_FORCE)
+    theta = equilibrium(robot)
+    run(controller, theta, 1)
+    p0, quaternion = controller.tcp_pose
+    controller.set_goal_pose(p0 + [0.02, 0.01, 0.0], quaternion)
+    run(controller, theta, 200, t0=DT)                        # the setpoint moves in x, y; theta held
+    offset = controller.setpoint_position - controller.tcp_position
+    assert abs(offset[0]) > 0.01 and abs(offset[1]) > 0.005
+    controller.setpoint_position = controller.setpoint_position + [0.0, 0.0, 0.025]   # as in contact
+    controller.configure({'selection_vector': [1, 0, 1, 0, 0, 0]})
+    reference = np.asarray(controller.kinestatic_filter.reference_position)
+    np.testing.assert_allclose(reference[:2], controller.tcp_position[:2], atol=1e-12)
+    assert reference[2] == pytest.approx(controller.setpoint_position[2], abs=1e-12)
+    np.testing.assert_allclose(controller.kinestatic_filter.reference_rotation, controller.tcp_rotation, atol=1e-9)
