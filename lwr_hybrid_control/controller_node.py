@@ -34,7 +34,7 @@ from std_msgs.msg import Float64MultiArray
 
 from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
-from lwr_hybrid_control.throttle import ThrottledLog
+from lwr_hybrid_control.throttle import Listened, ThrottledLog
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, pose_values, wrench_values
 from lwr_hybrid_control.hybrid_controller import ControllerConfig, HybridController
 from lwr_hybrid_control.robot import TCP_FRAME, RobotModel
@@ -203,6 +203,14 @@ class ControllerNode(Node):
         self._wrench_msgs = {key: WrenchStamped() for key in ('filtered', 'measured')}
         for key in ('filtered', 'measured'):
             self._wrench_msgs[key].header.frame_id = COMPLIANT_FRAME
+        self._inspection = [
+            (Listened(publisher), publisher, msg, fill, attribute)
+            for publisher, msg, fill, attribute in (
+                (self._filtered_pose_pub, self._pose_msgs['filtered'], fill_pose, 'filtered_goal'),
+                (self._setpoint_pub, self._pose_msgs['setpoint'], fill_pose, 'setpoint'),
+                (self._tcp_pub, self._pose_msgs['tcp'], fill_pose, 'tcp_pose'),
+                (self._filtered_wrench_pub, self._wrench_msgs['filtered'], fill_wrench, 'filtered_wrench'),
+                (self._measured_pub, self._wrench_msgs['measured'], fill_wrench, 'measured_wrench_compliant'))]
         self.get_logger().info(
             f'controller ready: selection_vector={list(config.selection_vector)}, '
             f'compliant_frame={list(config.compliant_frame)}')
@@ -405,11 +413,13 @@ class ControllerNode(Node):
             self._joint_index, self._joint_names = index, list(names)
         theta = np.asarray(msg.position, dtype=float)[self._joint_index]
         theta_dot = np.asarray(msg.velocity, dtype=float)[self._joint_index]
-        if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(theta_dot))):
-            self._log.warning('joint_states with NaN/Inf refused', key='joint_states non-finite', period=2.0)
-            return
-        if not (np.all(np.abs(theta) <= JOINT_POSITION_RANGE) and np.all(np.abs(theta_dot) <= JOINT_SPEED_RANGE)):
-            self._log.warning(self._implausible_joint_state(theta, theta_dot), key='joint_states range', period=2.0)
+        # one comparison per array on the hot path (NaN fails it too); the reason when it fails
+        if not ((np.abs(theta) <= JOINT_POSITION_RANGE).all() and (np.abs(theta_dot) <= JOINT_SPEED_RANGE).all()):
+            if not (np.isfinite(theta).all() and np.isfinite(theta_dot).all()):
+                self._log.warning('joint_states with NaN/Inf refused', key='joint_states non-finite', period=2.0)
+            else:
+                self._log.warning(self._implausible_joint_state(theta, theta_dot), key='joint_states range',
+                                  period=2.0)
             return
         stamp = msg.header.stamp
         time = stamp.sec + stamp.nanosec * 1e-9
@@ -426,25 +436,16 @@ class ControllerNode(Node):
 
     # --- outputs ----------------------------------------------------------------------------
     def _publish_inspection(self, stamp):
-        """The inspection topics, each only while somebody listens: five publishes and three
-        quaternion conversions cost ~130 us of a 1 ms period (benchmarks/bench_all.py)."""
+        """The inspection topics, each only while somebody listens (asked every 100 periods):
+        five publishes and three quaternion conversions cost ~130 us of a 1 ms period
+        (benchmarks/bench_all.py)."""
         core = self._core
-        for key, publisher, pose in (('filtered', self._filtered_pose_pub, 'filtered_goal'),
-                                     ('setpoint', self._setpoint_pub, 'setpoint'),
-                                     ('tcp', self._tcp_pub, 'tcp_pose')):
-            if publisher.get_subscription_count() == 0:
-                continue
-            msg = self._pose_msgs[key]
-            msg.header.stamp = stamp
-            publisher.publish(fill_pose(msg, *getattr(core, pose)))
-        for key, publisher, wrench in (
-                ('filtered', self._filtered_wrench_pub, 'filtered_wrench'),
-                ('measured', self._measured_pub, 'measured_wrench_compliant')):
-            if publisher.get_subscription_count() == 0:
-                continue
-            msg = self._wrench_msgs[key]
-            msg.header.stamp = stamp
-            publisher.publish(fill_wrench(msg, getattr(core, wrench)))
+        for listened, publisher, msg, fill, attribute in self._inspection:
+            if listened():
+                msg.header.stamp = stamp
+                publisher.publish(fill(msg, *getattr(core, attribute)) if fill is fill_pose
+                                  else fill(msg, getattr(core, attribute)))
+
 
 def main(args=None):
     import argparse

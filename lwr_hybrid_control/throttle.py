@@ -1,4 +1,5 @@
-"""Throttled logging that is cheap when it throttles.
+"""Things the 1 kHz loop does less often than every period: throttled logging that is cheap when
+it throttles, and the check whether an optional topic has a listener.
 
 rclpy's ``logger.warning(..., throttle_duration_sec=T)`` identifies its caller on every call, the
 dropped ones too: a frame walk, ``inspect.getframeinfo`` and a file-system ``realpath`` per call,
@@ -49,3 +50,21 @@ class ThrottledLog:
 
     def error(self, message, key, period=None):
         return self.log('error', message, key, period)
+
+
+class Listened:
+    """``publisher.get_subscription_count() > 0``, asked every ``every`` calls (the answer is
+    cached in between: a new subscriber is served within ``every`` periods, 0.1 s at 1 kHz)."""
+
+    def __init__(self, publisher, every=100):
+        self._publisher = publisher
+        self._every = int(every)
+        self._countdown = 0
+        self._listened = False
+
+    def __call__(self):
+        self._countdown -= 1
+        if self._countdown <= 0:
+            self._countdown = self._every
+            self._listened = self._publisher.get_subscription_count() > 0
+        return self._listened

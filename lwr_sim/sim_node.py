@@ -58,7 +58,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
-from lwr_hybrid_control.throttle import ThrottledLog
+from lwr_hybrid_control.throttle import Listened, ThrottledLog
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, wrench_values
 from lwr_sim.physics import DISTURBANCE_POINTS, JOINT_NAMES, N_JOINTS, LwrPhysics, SimConfig
 
@@ -215,6 +215,7 @@ class SimNode(Node):
         self._pub_tcp = self.create_publisher(PoseStamped, '~/tcp_pose', 10)
         self._pub_clock = self.create_publisher(ClockMsg, '/clock', 10)
         self._pub_rtf = self.create_publisher(Float64, '~/real_time_factor', 10)
+        self._link_listened, self._tcp_listened = Listened(self._pub_link), Listened(self._pub_tcp)
         self.create_subscription(Float64MultiArray, 'motor_torques', self._on_torques, 10)
         self.create_subscription(WrenchStamped, 'disturbance', self._on_disturbance, 10)
 
@@ -283,7 +284,8 @@ class SimNode(Node):
     def publish_state(self):
         """Publish the current state, stamped with the simulated time: /clock, joint_states and
         ft_sensor/wrench every period; the evaluation topics ~/link_state and ~/tcp_pose only while
-        somebody subscribes (they cost ~70 us of CPU per period otherwise, benchmarks/bench_all.py)."""
+        somebody subscribes (asked every 100 periods; they cost ~70 us of CPU per period otherwise,
+        benchmarks/bench_all.py)."""
         p = self.physics
         ns = self.sim_time_ns
         sec, nanosec = divmod(ns, 1_000_000_000)
@@ -302,12 +304,12 @@ class SimNode(Node):
         position, velocity, effort = self._joint_views
         p.fill_motor_state(position, velocity, effort)
         self._pub_joint.publish(js)
-        if self._pub_link.get_subscription_count():
+        if self._link_listened():
             ls = self._msg_link
             ls.header.stamp = stamp
             p.fill_link_state(*self._link_views)
             self._pub_link.publish(ls)
-        if self._pub_tcp.get_subscription_count():
+        if self._tcp_listened():
             ps = self._msg_tcp
             ps.header.stamp = stamp
             position, quat = p.tcp_pose()

@@ -48,3 +48,26 @@ def test_one_report_per_key_and_period_then_the_count_of_the_dropped(monkeypatch
     clock[0] += 5.0
     assert log.warning('torques rejected: 4 values', key='torques') is False  # its own period: 10 s
     assert node.logger.lines[-1] == ('warning', 'torques rejected: 4 values')
+
+
+def test_listened_asks_the_publisher_every_n_calls():
+    from lwr_hybrid_control.throttle import Listened
+
+    class Publisher:
+        def __init__(self):
+            self.count, self.asked = 0, 0
+
+        def get_subscription_count(self):
+            self.asked += 1
+            return self.count
+
+    publisher = Publisher()
+    listened = Listened(publisher, every=3)
+    assert [listened() for _ in range(3)] == [False, False, False]
+    assert publisher.asked == 1                      # the first call asks, the next two reuse it
+    publisher.count = 2                              # a subscriber arrives: seen at the next ask
+    assert [listened() for _ in range(4)] == [True, True, True, True]
+    assert publisher.asked == 3                      # calls 4 and 7 asked
+    publisher.count = 0                              # it leaves: two more calls still publish
+    assert [listened() for _ in range(6)] == [True, True, False, False, False, False]
+    assert publisher.asked == 5
