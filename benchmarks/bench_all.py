@@ -13,7 +13,7 @@
   4 compute      one control period's computation alone: HybridController.step
                  (bench_controller) and LwrPhysics.step (bench_sim), median / p99
   5 breakdown    where the time of one lock-step period goes (every callback, publish and core
-                 call timed in place) and what-if rates with avoidable per-message work removed
+                 call timed in place) and what-if rates with per-period work added
                  from outside (instance attributes replaced; the node code is not changed)
   6 profile      cProfile of the in-process lock-step loop, py-spy of the simulator and
                  controller processes in real time (if py-spy is installed)
@@ -892,23 +892,32 @@ def breakdown(duration):
             'rows': rows}
 
 
-def _no_inspection(system):
-    system.controller._publish_inspection = lambda stamp: None
+def _listened(system):
+    """Somebody records every optional topic: the controller's five inspection topics and the
+    simulator's two evaluation topics are published (a recording's cost)."""
+    from geometry_msgs.msg import PoseStamped, WrenchStamped
+    from sensor_msgs.msg import JointState
+    for topic, kind in (('/controller/filtered_pose', PoseStamped), ('/controller/setpoint', PoseStamped),
+                        ('/controller/tcp_pose', PoseStamped), ('/controller/filtered_wrench', WrenchStamped),
+                        ('/controller/measured_wrench', WrenchStamped), ('/lwr_sim/link_state', JointState),
+                        ('/lwr_sim/tcp_pose', PoseStamped)):
+        system.driver.create_subscription(kind, topic, lambda msg: None, 10)
 
 
-def _no_sim_evaluation_topics(system):
-    system.sim._pub_link.publish = lambda msg: None
-    system.sim._pub_tcp.publish = lambda msg: None
+def _clock_every_period(system):
+    """/clock every control period (clock_period 0) instead of every 10 ms."""
+    from rclpy.parameter import Parameter
+    result, = system.sim.set_parameters([Parameter('clock_period', value=0.0)])
+    assert result.successful, result.reason
 
 
 def whatif(duration, rounds):
-    """Lock-step rates with avoidable per-period work switched off from outside, the variants
+    """Lock-step rates with per-period work added or removed from outside, the variants
     interleaved over ``rounds`` (medians: the machine's load drifts between runs)."""
     variants = {
         'as is': None,
-        'controller inspection topics off (5 publishes)': _no_inspection,
-        'sim evaluation topics off (link_state, tcp_pose)': _no_sim_evaluation_topics,
-        'both off': lambda s: (_no_inspection(s), _no_sim_evaluation_topics(s)),
+        '/clock every period (clock_period 0)': _clock_every_period,
+        'every optional topic subscribed (7 more publishes)': _listened,
     }
     runs = collections.defaultdict(list)
     for _ in range(rounds):
@@ -1075,7 +1084,7 @@ def print_report(result):
         for name, row in b['rows'].items():
             print(f"  {name:<62}{_fmt(row['per_period'], '.2f'):>6}/period {row['us_per_period']:>7.1f} us")
         if 'whatif' in result:
-            print('  what-if, lock-step in-process with work switched off from outside '
+            print('  what-if, lock-step in-process with work added from outside '
                   '(median of interleaved rounds):')
             for name, w in result['whatif'].items():
                 print(f"    {name:<52}{w['periods_per_s']:>7.0f} periods/s {w['cpu_us_per_period']:>6.0f} "
