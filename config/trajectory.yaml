@@ -15,7 +15,8 @@ trajectory:
     # Number of cycles 1 -> 2 -> 3 -> 1 after the approach S -> 1; 0 = forever. When done the
     # goal holds waypoint 1.
     cycles: 0
-    # Publishing rate of goal_pose, Hz.
+    # Publishing rate of goal_pose, Hz. On simulated time the timer can fire only when /clock
+    # advances: at most 1 / clock_period of lwr_sim (100 Hz by default; clock_period 0 for more).
     rate: 100.0
     # Orientation quaternion x y z w (ROS order), constant along the path as in Sec. V-A
     # ("rotation components are left constant"); or 4 values per waypoint, slerped.
