@@ -524,6 +524,8 @@ def test_bad_parameters_of_both_nodes_are_refused_with_a_reason_and_nothing_chan
             controller_cases.append((_p(name, bad), [_WRONG_TYPE]))
         if 'disturbance_point' in sim_parameters:
             sim_cases.append((_p('disturbance_point', 'elbow'), ['disturbance_point', 'elbow']))
+        sim_cases += [(_p('clock_period', value), ['clock_period', 'out of range'])
+                      for value in (NAN, INF, -1.0, 2.0)]
         covered = {p.name for p, _ in sim_cases}
         assert covered >= {'joint_stiffness', 'joint_damping', 'tool_mass', 'surface_pose', 'lockstep'}
         sim_cases += [(_p(name, 1.5 if sim_parameters[name][0] == ParameterType.PARAMETER_STRING else 'wrong'),
