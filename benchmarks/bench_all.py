@@ -283,16 +283,12 @@ def sim_max_catch_up(value):
         sim_node._MAX_CATCH_UP = saved
 
 
-def start_controller(parameters=None, executor='node'):
-    """``node``: the node's own main (python -m ...controller_node); ``events``: the same node
-    under an EventsExecutor (what-if, this file's --role controller-events)."""
+def start_controller(parameters=None):
+    """``python -m lwr_hybrid_control.controller_node`` (its main spins an EventsExecutor)."""
     values = {'use_sim_time': True}
     values.update(parameters or {})
-    if executor == 'events':
-        argv = [sys.executable, os.path.abspath(__file__), '--role', 'controller-events']
-    else:
-        argv = [sys.executable, '-m', 'lwr_hybrid_control.controller_node']
-    return Proc('controller', argv + ros_args(values))
+    return Proc('controller', [sys.executable, '-m', 'lwr_hybrid_control.controller_node']
+                + ros_args(values))
 
 
 def start_trajectory(parameters=None):
@@ -315,8 +311,8 @@ def ros_context():
 
 
 def events_executor(context):
-    from rclpy.experimental import EventsExecutor
-    return EventsExecutor(context=context)
+    from lwr_hybrid_control import spinning
+    return spinning.make_executor('events', context)
 
 
 def spin_for(executor, seconds, condition=None, step=0.01):
@@ -585,29 +581,6 @@ def role_sim(max_catch_up):
     sim_node.main()
 
 
-def role_controller_events():
-    """The controller node under an EventsExecutor instead of its main's rclpy.spin()."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from lwr_hybrid_control.controller_node import ControllerNode
-    rclpy.init(args=sys.argv)
-    node = ControllerNode()
-    executor = events_executor(rclpy.get_default_context())
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:            # SIGINT inside a pybind11 call surfaces as RuntimeError
-        if rclpy.ok():
-            raise
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
 # ----------------------------------------------------------------------------- (2) lock-step
 def make_system(context, **kwargs):
     from lwr_hybrid_control.harness import System
@@ -653,9 +626,9 @@ def _rtf_rate(monitor, executor, duration, warmup_reports=2, what='lwr_sim', on_
     return float(np.mean(reports)) / PERIOD, reports
 
 
-def lockstep_procs(duration, controller_executor='node'):
+def lockstep_procs(duration):
     sim = start_sim({'lockstep': True})
-    controller = start_controller(executor=controller_executor)
+    controller = start_controller()
     try:
         with ros_context() as context:
             import rclpy
@@ -739,13 +712,13 @@ def _direct_summary(analysis):
     return {k: analysis.get(k) for k in keep} if 'error' not in analysis else analysis
 
 
-def realtime_procs(seconds, warmup=3.0, controller_executor='node', py_spy=None, max_catch_up=None):
+def realtime_procs(seconds, warmup=3.0, py_spy=None, max_catch_up=None):
     """Simulator and controller in their own processes, observed from this one. ``py_spy``: a
     folder to profile both processes into instead of measuring (the profile section)."""
     import rclpy
     capacity = int(seconds * 1.2 / PERIOD) + 10_000
     sim = start_sim({'lockstep': False}, max_catch_up)
-    controller = start_controller(executor=controller_executor)
+    controller = start_controller()
     procs = {'lwr_sim': sim, 'controller': controller}
     result = {}
     try:
@@ -786,8 +759,7 @@ def realtime_procs(seconds, warmup=3.0, controller_executor='node', py_spy=None,
                     'cpu': meter.result(),
                     'rtf_reports': [round(v, 4) for _, v, rec in monitor.rtf if rec],
                     'monitor_overflow': monitor.overflow, 'domain_check': monitor.crosstalk(),
-                    'controller_executor': 'the node main (spinning.spin: EventsExecutor)'
-                                           if controller_executor == 'node' else 'EventsExecutor (bench role)',
+                    'controller_executor': 'the node main (spinning.spin: EventsExecutor)',
                     'load_average_before': load0, 'load_average_after': load_average()})
                 return result
             finally:
@@ -1123,10 +1095,7 @@ def main():
     parser.add_argument('--sim-max-catch-up', type=int, default=None,
                         help='what-if for the real-time section: replace lwr_sim\'s catch-up limit '
                              '(sim_node._MAX_CATCH_UP, 1) by this many periods per timer tick')
-    parser.add_argument('--controller-executor', choices=('node', 'events'), default='node',
-                        help="real time, procs: the controller node's own main (an EventsExecutor since "
-                             'spinning.py) or the same node under the bench role\'s EventsExecutor')
-    parser.add_argument('--role', choices=('pong', 'controller-events', 'sim'), help=argparse.SUPPRESS)
+    parser.add_argument('--role', choices=('pong', 'sim'), help=argparse.SUPPRESS)
     parser.add_argument('--max-catch-up', type=int, default=20, help=argparse.SUPPRESS)
     parser.add_argument('--message-set', default='minimal', help=argparse.SUPPRESS)
     argv = sys.argv[1:]
@@ -1136,8 +1105,6 @@ def main():
     os.environ.setdefault('ROS_DOMAIN_ID', str(np.random.randint(1, 100)))
     if args.role == 'pong':
         return role_pong(args.message_set)
-    if args.role == 'controller-events':
-        return role_controller_events()
     if args.role == 'sim':
         return role_sim(args.max_catch_up)
 
@@ -1211,8 +1178,7 @@ def main():
                                                                max_catch_up=args.sim_max_catch_up)
             else:
                 result['realtime']['procs'] = realtime_procs(
-                    args.realtime_seconds, max_catch_up=args.sim_max_catch_up,
-                    controller_executor=args.controller_executor)
+                    args.realtime_seconds, max_catch_up=args.sim_max_catch_up)
     if 'breakdown' in sections:
         section('breakdown')
         result['breakdown'] = breakdown(args.lockstep_seconds)

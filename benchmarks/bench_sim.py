@@ -67,11 +67,8 @@ def bench_physics(periods):
 
 
 def _executor(kind, context):
-    if kind == 'events':
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor(context=context)
-    from rclpy.executors import SingleThreadedExecutor
-    return SingleThreadedExecutor(context=context)
+    from lwr_hybrid_control import spinning
+    return spinning.make_executor(kind, context)
 
 
 def _spin_for(executor, seconds, condition=None):

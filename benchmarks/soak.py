@@ -168,19 +168,17 @@ def _build_inproc(context, sim, controller, trajectory):
 
 
 def run_soak(seconds=600.0, layout='inproc', context=None, warmup=30.0, tolerance=1.0, band=3.0,
-             progress=True, sample_period=1.0, max_catch_up=None, controller_executor='node'):
+             progress=True, sample_period=1.0, max_catch_up=None):
     """Run the soak for ``seconds`` of wall time; -> dict of figures (no pass/fail: see judge).
 
-    ``max_catch_up``: what-if, lwr_sim's catch-up limit replaced (bench_all --sim-max-catch-up);
-    ``controller_executor`` (procs): 'node' = the node's own main, 'events' = under an
-    EventsExecutor (what-if)."""
+    ``max_catch_up``: what-if, lwr_sim's catch-up limit replaced (bench_all --sim-max-catch-up)."""
     with bench_all.sim_max_catch_up(max_catch_up if layout == 'inproc' else None):
         return _run_soak(seconds, layout, context, warmup, tolerance, band, progress, sample_period,
-                         max_catch_up, controller_executor)
+                         max_catch_up)
 
 
 def _run_soak(seconds, layout, context, warmup, tolerance, band, progress, sample_period,
-              max_catch_up, controller_executor):
+              max_catch_up):
     import rclpy
     own_context = context is None
     if own_context:
@@ -191,7 +189,7 @@ def _run_soak(seconds, layout, context, warmup, tolerance, band, progress, sampl
     system, procs = None, {}
     result = {'layout': layout, 'wall_seconds_requested': seconds, 'warmup_s': warmup,
               'sim_max_catch_up': max_catch_up if max_catch_up is not None else 'node default',
-              'controller_executor': controller_executor if layout == 'procs' else 'EventsExecutor (shared)',
+              'controller_executor': 'the node main (EventsExecutor)' if layout == 'procs' else 'EventsExecutor (shared)',
               'load_average_start': bench_all.load_average()}
     try:
         node = rclpy.create_node('soak_observer', context=context)
@@ -208,7 +206,7 @@ def _run_soak(seconds, layout, context, warmup, tolerance, band, progress, sampl
                 return bench_all.rss_mb()
         else:
             procs = {'lwr_sim': bench_all.start_sim(sim, max_catch_up),
-                     'controller': bench_all.start_controller(controller, controller_executor),
+                     'controller': bench_all.start_controller(controller),
                      'trajectory': bench_all.start_trajectory(trajectory)}
             executor = bench_all.events_executor(context)
             executor.add_node(node)
@@ -366,8 +364,6 @@ def main():
     parser.add_argument('--max-window-miss-percent', type=float, default=2.0)
     parser.add_argument('--sim-max-catch-up', type=int, default=None,
                         help="what-if: replace lwr_sim's catch-up limit (sim_node._MAX_CATCH_UP)")
-    parser.add_argument('--controller-executor', choices=('node', 'events'), default='node',
-                        help="procs: the controller's own main (rclpy.spin) or an EventsExecutor (what-if)")
     parser.add_argument('--output', default='soak.json')
     args = parser.parse_args()
     os.environ.setdefault('ROS_DOMAIN_ID', str(np.random.randint(1, 100)))
@@ -375,7 +371,7 @@ def main():
           flush=True)
     result = run_soak(args.minutes * 60.0, args.layout, warmup=min(args.warmup, args.minutes * 30.0),
                       tolerance=args.force_tolerance, band=args.force_band,
-                      max_catch_up=args.sim_max_catch_up, controller_executor=args.controller_executor)
+                      max_catch_up=args.sim_max_catch_up)
     passed, reasons = judge(result, args.max_memory_growth_mb, args.max_miss_percent,
                             args.max_window_miss_percent)
     result.update({'passed': passed, 'reasons': reasons, 'machine': bench_all.machine_info(),

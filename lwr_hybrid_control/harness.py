@@ -8,10 +8,10 @@ import time as wall
 
 import rclpy
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
+from lwr_hybrid_control import spinning
 from lwr_hybrid_control.controller_node import ControllerNode
 from lwr_hybrid_control.messages import pose_stamped, wrench_stamped
 from lwr_hybrid_control.trajectory_node import TrajectoryNode
@@ -56,7 +56,7 @@ class System:
                 msg_type, topic, self._recorder(topic), 1000, raw=True)
         # rclpy's EventsExecutor: no wait-set rebuild per callback, 2-3x the lock-step rate of
         # the SingleThreadedExecutor here, with bit-identical results (benchmarks/bench_sim.py)
-        self.executor = EventsExecutor(context=context)
+        self.executor = spinning.make_executor('events', context)
         for node in self.nodes:
             self.executor.add_node(node)
 

@@ -562,12 +562,9 @@ class LwrPhysics:
 
     def fill_motor_state(self, theta, theta_dot, tau_J):
         """Write θ, θ̇ and τ_J (Eq. 3) into three preallocated 7-arrays (the node's hot path)."""
-        d, m = self.data, self.model
-        theta[:] = d.qpos[self._th_adr]
-        theta_dot[:] = d.qvel[self._thd_adr]
-        np.subtract(theta, d.qpos[self._q_adr], out=tau_J)
-        tau_J *= m.tendon_stiffness[self._tendon_ids]
-        tau_J += m.tendon_damping[self._tendon_ids] * (theta_dot - d.qvel[self._qd_adr])
+        theta[:] = self.data.qpos[self._th_adr]
+        theta_dot[:] = self.data.qvel[self._thd_adr]
+        tau_J[:] = self.tau_J
 
     def fill_link_state(self, q, q_dot):
         """Write q and q̇ into two preallocated 7-arrays."""

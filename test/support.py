@@ -1,5 +1,8 @@
 """Helpers shared by the node-level test files (not a test module)."""
+import numpy as np
 import rclpy.impl.rcutils_logger as rcutils_logger
+
+from lwr_hybrid_control import experiment as ex
 
 # rclpy skips the frames of the files in ``_internal_callers`` when it identifies the caller of a
 # throttled log message, so the extra frame of LogSpy's wrapper does not merge the nodes' call sites
@@ -44,7 +47,6 @@ class LogSpy:
 
 def sample(system, t_end, dt, probe, run):
     """Run to ``t_end`` in steps of ``dt`` with ``run(system, t)``; (times, [probe() after each])."""
-    import numpy as np
     times, values = [], []
     t = system.sim_time
     while t < t_end - 1e-9:
@@ -53,3 +55,19 @@ def sample(system, t_end, dt, probe, run):
         times.append(system.sim_time)
         values.append(probe())
     return np.array(times), values
+
+
+# --- the force-z set-up of Sec. V-C shared by the closed-loop, fault and bad-input tests
+START = np.array(ex.START)                      # Table I, S = (-0.4, 0, 0.7)
+PLATE = [-0.25, 0.0, 0.66, 0.0, 0.0, 0.0]       # the table below S (force-z experiment)
+PRESS_STIFFNESS = [1500.0, 1500.0, 500.0, 200.0, 200.0, 200.0]   # Table II, force along z
+Z_FORCE = [0, 0, 1, 0, 0, 0]
+FORCE = 10.0                                    # N, Sec. V-C
+PRESS_SIM = {'surface_enabled': True, 'surface_friction': ex.SURFACE_FRICTION, 'surface_pose': PLATE}
+
+
+def press_controller(**overrides):
+    """Controller parameters of the press: s = z, Table II stiffness, the experiments' gains."""
+    values = {'selection_vector': Z_FORCE, 'stiffness': PRESS_STIFFNESS, **ex.FORCE_GAINS}
+    values.update(overrides)
+    return values

@@ -47,7 +47,7 @@ from rcl_interfaces.msg import ParameterType
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
-from support import LogSpy
+from support import FORCE, PRESS_SIM, START, LogSpy, press_controller
 
 from lwr_hybrid_control import experiment as ex
 from lwr_hybrid_control import spatial
@@ -56,11 +56,6 @@ from lwr_hybrid_control.harness import System
 from lwr_hybrid_control.impedance import cartesian_inertia, damping_design, pose_error
 from lwr_hybrid_control.messages import pose_stamped, wrench_stamped
 
-START = np.array(ex.START)                      # Table I, S = (-0.4, 0, 0.7)
-PLATE = [-0.25, 0.0, 0.66, 0.0, 0.0, 0.0]       # the table below S (force-z experiment)
-PRESS_STIFFNESS = [1500.0, 1500.0, 500.0, 200.0, 200.0, 200.0]   # Table II, force along z
-Z_FORCE = [0, 0, 1, 0, 0, 0]
-FORCE = 10.0
 WALL_TIMEOUT = 60.0
 NAN, INF, HUGE = float('nan'), float('inf'), 1e300
 JOINTS = [f'lwr_joint_{i}' for i in range(1, 8)]
@@ -89,11 +84,8 @@ def _rpy(quaternion):
 def _press_system(context):
     """The force-z set-up of Sec. V-C: frictionless plate below S, s = z, Table II stiffness."""
     return System(context,
-                  sim={'initial_tcp_pose': [float(v) for v in START] + _rpy(ex.ORIENTATION_PRESS),
-                       'surface_enabled': True, 'surface_friction': ex.SURFACE_FRICTION,
-                       'surface_pose': PLATE},
-                  controller={'selection_vector': Z_FORCE, 'stiffness': PRESS_STIFFNESS,
-                              **ex.FORCE_GAINS},
+                  sim={'initial_tcp_pose': [float(v) for v in START] + _rpy(ex.ORIENTATION_PRESS), **PRESS_SIM},
+                  controller=press_controller(),
                   record={'/motor_torques': Float64MultiArray})
 
 

@@ -17,17 +17,13 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
-from support import sample
+from support import PRESS_SIM, START, Z_FORCE, press_controller, sample
 
 from lwr_hybrid_control import experiment as ex
 from lwr_hybrid_control import spatial
 from lwr_hybrid_control.harness import System
 
-START = np.array(ex.START)                      # Table I, S = (-0.4, 0, 0.7)
-PLATE = [-0.25, 0.0, 0.66, 0.0, 0.0, 0.0]       # the table below S (force-z experiment)
 PLATE_GONE = [-0.25, 0.0, 0.16, 0.0, 0.0, 0.0]  # the same table 0.5 m lower: contact lost
-PRESS_STIFFNESS = [1500.0, 1500.0, 500.0, 200.0, 200.0, 200.0]   # Table II, force along z
-Z_FORCE = [0, 0, 1, 0, 0, 0]
 WALL_TIMEOUT = 120.0                            # s of wall time per run_until: a stuck loop fails
 
 
@@ -44,12 +40,7 @@ def _system(context, orientation, sim=None, controller=None, record=None):
 
 def _press_system(context, **controller):
     """The force-z set-up of Sec. V-C: frictionless plate below S, s = z, Table II stiffness."""
-    values = {'selection_vector': Z_FORCE, 'stiffness': PRESS_STIFFNESS, **ex.FORCE_GAINS}
-    values.update(controller)
-    return _system(context, ex.ORIENTATION_PRESS,
-                   sim={'surface_enabled': True, 'surface_friction': ex.SURFACE_FRICTION,
-                        'surface_pose': PLATE},
-                   controller=values,
+    return _system(context, ex.ORIENTATION_PRESS, sim=PRESS_SIM, controller=press_controller(**controller),
                    record={'/controller/measured_wrench': WrenchStamped})
 
 

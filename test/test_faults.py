@@ -29,18 +29,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from geometry_msgs.msg import WrenchStamped
 
-from support import LogSpy, sample
+from support import FORCE, PRESS_SIM, START, LogSpy, press_controller, sample
 
 from lwr_hybrid_control import experiment as ex
 from lwr_hybrid_control import harness, spatial
 from lwr_hybrid_control.controller_node import ControllerNode
 from lwr_sim.sim_node import SimNode
 
-START = np.array(ex.START)                      # Table I, S = (-0.4, 0, 0.7)
-PLATE = [-0.25, 0.0, 0.66, 0.0, 0.0, 0.0]       # the table below S (force-z experiment)
-PRESS_STIFFNESS = [1500.0, 1500.0, 500.0, 200.0, 200.0, 200.0]   # Table II, force along z
-Z_FORCE = [0, 0, 1, 0, 0, 0]
-FORCE = 10.0                                    # N, Sec. V-C
 SETTLED = 1.5                                   # s: the press has settled by then
 FT_TIMEOUT = 0.05                               # s, config/controller.yaml ft_timeout
 KP = ex.FORCE_GAINS['force_kp'][2]              # 0.5, the force law's P gain along z
@@ -99,12 +94,7 @@ def _system(context, orientation, sim=None, controller=None):
 
 def _press_system(context, **controller):
     """The force-z set-up of Sec. V-C: frictionless plate below S, s = z, Table II stiffness."""
-    values = {'selection_vector': Z_FORCE, 'stiffness': PRESS_STIFFNESS, **ex.FORCE_GAINS}
-    values.update(controller)
-    return _system(context, ex.ORIENTATION_PRESS,
-                   sim={'surface_enabled': True, 'surface_friction': ex.SURFACE_FRICTION,
-                        'surface_pose': PLATE},
-                   controller=values)
+    return _system(context, ex.ORIENTATION_PRESS, sim=PRESS_SIM, controller=press_controller(**controller))
 
 
 def _gated_press_system(context, monkeypatch):
