@@ -20,7 +20,9 @@ All stamps are simulated time (steps * control_period, exact integer nanoseconds
 
 Stepping:
   * real time (``lockstep: false``): a wall-clock timer paces the control periods (scaled by
-    ``real_time_factor``), catching up at most ``_MAX_CATCH_UP`` periods at a time. No valid
+    ``real_time_factor``; :class:`lwr_sim.pacing.RealTimeSchedule` says which periods are due,
+    robust to the timer's latency), simulating at most ``_MAX_CATCH_UP`` periods per tick and
+    skipping ahead beyond (a period missed is dropped, not run open loop). No valid
     motor_torques for ``command_timeout`` (wall time) engages the brakes, as the real LWR does on a
     communication loss; they are also engaged until the first command. The next valid command
     releases them.
@@ -60,6 +62,7 @@ from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
 from lwr_hybrid_control.throttle import Listened, ThrottledLog
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, wrench_values
+from lwr_sim.pacing import RealTimeSchedule
 from lwr_sim.physics import DISTURBANCE_POINTS, JOINT_NAMES, N_JOINTS, LwrPhysics, SimConfig
 
 NODE_NAME = 'lwr_sim'
@@ -67,10 +70,11 @@ BASE_FRAME = 'lwr_base_link'
 SENSOR_FRAME = 'lwr_ft_sensor'
 TCP_FRAME = 'lwr_tcp'
 _DISTURBANCE_FRAMES = (BASE_FRAME, TCP_FRAME, SENSOR_FRAME)
-# real time: periods simulated in one timer tick at most. 1: after a stall the simulator steps once
-# per tick so that the controller answers every period; it falls behind the wall clock (the
-# published real-time factor shows it) instead of running open loop on a held torque for up to
-# 20 ms, which threw the tool off the plate with 280-2300 N spikes on a loaded machine.
+# real time: periods simulated in one timer tick at most (lwr_sim.pacing). 1: after a missed
+# period the simulator skips ahead so that the controller answers every period; it falls behind the
+# wall clock (the published real-time factor shows it) instead of running open loop on a held
+# torque for up to 20 ms, which threw the tool off the plate with 280-2300 N spikes on a loaded
+# machine.
 _MAX_CATCH_UP = 1
 _WARN_PERIOD = 1.0          # s, throttle of repeated warnings
 # A live change of joint_stiffness, joint_damping or tool_mass is refused if it would make the
@@ -227,7 +231,8 @@ class SimNode(Node):
         self._rtf_wall, self._rtf_steps = now, 0
         self._last_publish_wall = now
         self._last_command_wall = None
-        self._anchor_wall, self._anchor_steps = None, 0    # anchored at the first tick
+        self._schedule = RealTimeSchedule(self.physics.config.control_period
+                                          / self._real_time_factor, _MAX_CATCH_UP)
         self.create_timer(1.0, self._report_rate, clock=self._wall)
         if self.lockstep:
             self._republish_period = float(values['republish_period'])
@@ -333,18 +338,13 @@ class SimNode(Node):
     def _pace(self):
         try:
             now = time.monotonic()
-            if self._anchor_wall is None:
-                self._anchor_wall, self._anchor_steps = now, self.physics.steps
-            due = self._anchor_steps + int((now - self._anchor_wall) * self._real_time_factor
-                                           / self.physics.config.control_period)
-            behind = due - self.physics.steps
-            if behind > _MAX_CATCH_UP:
+            behind, skipped = self._schedule.tick(now, self.physics.steps)
+            if skipped:
                 self._log.warning(
-                    f'real time: {behind} control periods behind the wall clock; skipping ahead '
-                    '(achieved rate below the requested one)', key='skip ahead', period=_WARN_PERIOD)
-                behind = _MAX_CATCH_UP
-                self._anchor_wall, self._anchor_steps = now, self.physics.steps + behind
-            for _ in range(max(0, behind)):
+                    f'real time: {skipped + behind} control periods behind the wall clock; '
+                    f'skipping {skipped} (achieved rate below the requested one)',
+                    key='skip ahead', period=_WARN_PERIOD)
+            for _ in range(behind):
                 self._check_command_timeout(now)
                 if not self._advance():
                     return
@@ -594,7 +594,7 @@ class SimNode(Node):
                 self._clock_every = self._clock_decimation(self.get_parameter('clock_period').value)
             if 'real_time_factor' in names:
                 self._real_time_factor = float(self.get_parameter('real_time_factor').value)
-                self._anchor_wall, self._anchor_steps = time.monotonic(), p.steps
+                self._schedule.reset(p.config.control_period / self._real_time_factor)
                 if not self.lockstep:
                     self._pace_timer.timer_period_ns = int(
                         p.config.control_period / self._real_time_factor * 1e9)
