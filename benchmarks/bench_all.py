@@ -71,8 +71,9 @@ DEFINITIONS = {
     'late_period': 'lateness > 1 ms: the state of period k appeared after period k+1 had begun '
                    '(late_one_tick: 1-2 ms, i.e. executed one timer tick late; late_more: > 2 ms)',
     'dropped_periods': 'wall-clock periods never simulated: (wall span - simulated span) / 1 ms over '
-                       'the run (lwr_sim skips ahead when more than 20 periods behind, '
-                       'sim_node._MAX_CATCH_UP; simulated time then lags wall time for good)',
+                       'the run (lwr_sim skips ahead when a tick finds more periods due than '
+                       'sim_node._MAX_CATCH_UP, 1, lwr_sim.pacing; simulated time then lags wall '
+                       'time for good)',
     'deadline_miss': 'a late period or a dropped period',
     'miss_fraction': 'deadline misses / wall-clock periods of the run ((wall span / 1 ms) + 1)',
     'period_interval': 'wall time between the arrivals of consecutive periods (1 ms ideally); '
