@@ -198,7 +198,6 @@ class SimNode(Node):
         physics_values = {k: v for k, v in values.items() if k not in _NODE_ONLY}
         self.physics = LwrPhysics(SimConfig.from_dict(physics_values))
         self.lockstep = bool(values['lockstep'])
-        self._real_time_factor = float(values['real_time_factor'])
         self._command_timeout = float(values['command_timeout'])
         self._disturbance_point = str(values['disturbance_point'])
         self._period_ns = int(round(self.physics.config.control_period * 1e9))
@@ -232,7 +231,7 @@ class SimNode(Node):
         self._last_publish_wall = now
         self._last_command_wall = None
         self._schedule = RealTimeSchedule(self.physics.config.control_period
-                                          / self._real_time_factor, _MAX_CATCH_UP)
+                                          / float(values['real_time_factor']), _MAX_CATCH_UP)
         self.create_timer(1.0, self._report_rate, clock=self._wall)
         if self.lockstep:
             self._republish_period = float(values['republish_period'])
@@ -241,8 +240,7 @@ class SimNode(Node):
         else:
             self.physics.engage_brakes()
             self.get_logger().info('real time: brakes engaged until the first motor_torques command')
-            self._pace_timer = self.create_timer(self.physics.config.control_period
-                                                 / self._real_time_factor, self._pace,
+            self._pace_timer = self.create_timer(self._schedule.period, self._pace,
                                                  clock=self._wall)
         self.publish_state()
 
@@ -593,11 +591,10 @@ class SimNode(Node):
             if 'clock_period' in names:
                 self._clock_every = self._clock_decimation(self.get_parameter('clock_period').value)
             if 'real_time_factor' in names:
-                self._real_time_factor = float(self.get_parameter('real_time_factor').value)
-                self._schedule.reset(p.config.control_period / self._real_time_factor)
-                if not self.lockstep:
-                    self._pace_timer.timer_period_ns = int(
-                        p.config.control_period / self._real_time_factor * 1e9)
+                (p.config.control_period
+                                     / float(self.get_parameter('real_time_factor').value))
+                if not self.lockstep:       # the timer follows the schedule's wall period
+                    self._pace_timer.timer_period_ns = int(self._schedule.period * 1e9)
                     self._pace_timer.reset()
         except Exception as error:  # noqa: BLE001 - validated before, should not happen
             self.get_logger().error(f'applying parameters failed: {error!r}')
