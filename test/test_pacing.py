@@ -1,4 +1,6 @@
 """lwr_sim.pacing.RealTimeSchedule: which periods a real-time tick simulates (no ROS)."""
+import re
+
 import numpy as np
 import pytest
 
@@ -101,7 +103,7 @@ def test_reset_re_anchors_with_a_new_period():
     ({'period': P, 'max_catch_up': True}, 'max_catch_up must be an integer >= 1, got True'),
 ])
 def test_bad_arguments_name_the_problem(kwargs, message):
-    with pytest.raises(ValueError, match=message.replace('.', r'\.').replace('+', r'\+')):
+    with pytest.raises(ValueError, match=re.escape(message)):
         RealTimeSchedule(**kwargs)
     if 'max_catch_up' not in kwargs:
         with pytest.raises(ValueError, match='period must be finite'):
