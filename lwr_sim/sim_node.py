@@ -591,7 +591,7 @@ class SimNode(Node):
             if 'clock_period' in names:
                 self._clock_every = self._clock_decimation(self.get_parameter('clock_period').value)
             if 'real_time_factor' in names:
-                (p.config.control_period
+                self._schedule.reset(p.config.control_period
                                      / float(self.get_parameter('real_time_factor').value))
                 if not self.lockstep:       # the timer follows the schedule's wall period
                     self._pace_timer.timer_period_ns = int(self._schedule.period * 1e9)

@@ -271,13 +271,16 @@ def test_realtime_factor_change_moves_the_timer_and_the_schedule_together(ros_co
     """real_time_factor 2 live: the pacing timer fires every 0.5 ms and the schedule counts 0.5 ms
     periods from a new anchor; a refused value leaves both as they were."""
     sim = _sim(ros_context, lockstep=False)
-    assert sim._pace_timer.timer_period_ns == 1_000_000 and sim._schedule.period == 1e-3
-    result, = sim.set_parameters([Parameter('real_time_factor', value=2.0)])
-    assert result.successful, result.reason
-    assert sim._pace_timer.timer_period_ns == 500_000
-    assert sim._schedule.period == pytest.approx(5e-4, abs=1e-15)
-    assert sim._schedule.anchor_wall is None
-    result, = sim.set_parameters([Parameter('real_time_factor', value=0.0)])
-    assert not result.successful and 'real_time_factor' in result.reason
-    assert sim._pace_timer.timer_period_ns == 500_000 and sim._schedule.period == pytest.approx(5e-4)
-    sim.destroy_node()
+    try:                            # a simulator left alive makes later tests see another one
+        assert sim._pace_timer.timer_period_ns == 1_000_000 and sim._schedule.period == 1e-3
+        result, = sim.set_parameters([Parameter('real_time_factor', value=2.0)])
+        assert result.successful, result.reason
+        assert sim._pace_timer.timer_period_ns == 500_000
+        assert sim._schedule.period == pytest.approx(5e-4, abs=1e-15)
+        assert sim._schedule.anchor_wall is None
+        result, = sim.set_parameters([Parameter('real_time_factor', value=0.0)])
+        assert not result.successful and 'real_time_factor' in result.reason
+        assert sim._pace_timer.timer_period_ns == 500_000
+        assert sim._schedule.period == pytest.approx(5e-4)
+    finally:
+        sim.destroy_node()
