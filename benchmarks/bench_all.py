@@ -17,6 +17,13 @@
                  from outside (instance attributes replaced; the node code is not changed)
   6 profile      cProfile of the in-process lock-step loop, py-spy of the simulator and
                  controller processes in real time (if py-spy is installed)
+  7 floor        what this machine allows at 1 kHz without our computation, measured like (3)
+                 for --realtime-seconds per layout: (a) a bare ping-pong with the loop's messages
+                 paced by a 1 ms timer with lwr_sim's own schedule (lwr_sim.pacing) and stamped
+                 per period, observed by a third subscriber; (b) the real nodes in real time with
+                 the computation taken out: LwrPhysics.step only counts the period, and
+                 HybridController.step returns its first torques again (class attributes replaced
+                 in this process or in the node processes, --role; the node code is not changed)
 
 Layouts: ``inproc`` = all nodes in one process, one rclpy EventsExecutor (lwr_hybrid_control.harness
 .System, as bringup/experiment run them); ``procs`` = ``python -m lwr_sim.sim_node`` and ``python -m
@@ -24,7 +31,7 @@ lwr_hybrid_control.controller_node`` as subprocesses (as the launch file runs th
 this process over ROS topics, stopped with SIGINT (exit codes and times are reported).
 
     python benchmarks/bench_all.py [--output bench_all.json] [--realtime-seconds 60]
-        [--layouts inproc,procs] [--sections messaging,lockstep,realtime,compute,breakdown,profile]
+        [--layouts inproc,procs] [--sections messaging,lockstep,realtime,compute,breakdown,profile,floor]
 
 What-if of the simulator's catch-up (real time): --sim-max-catch-up N replaces
 sim_node._MAX_CATCH_UP (periods simulated per timer tick when behind, 1) in both layouts.
@@ -260,14 +267,17 @@ class Proc:
         return self.result
 
 
-def start_sim(parameters, max_catch_up=None):
-    """``python -m lwr_sim.sim_node``; with ``max_catch_up`` the same main with
-    sim_node._MAX_CATCH_UP replaced (what-if, this file's --role sim)."""
-    if max_catch_up is None:
+def start_sim(parameters, max_catch_up=None, zero=False):
+    """``python -m lwr_sim.sim_node``; with ``max_catch_up`` or ``zero`` the same main with
+    sim_node._MAX_CATCH_UP replaced or the physics taken out (what-ifs, this file's --role sim)."""
+    if max_catch_up is None and not zero:
         argv = [sys.executable, '-m', 'lwr_sim.sim_node']
     else:
-        argv = [sys.executable, os.path.abspath(__file__), '--role', 'sim',
-                '--max-catch-up', str(int(max_catch_up))]
+        argv = [sys.executable, os.path.abspath(__file__), '--role', 'sim']
+        if max_catch_up is not None:
+            argv += ['--max-catch-up', str(int(max_catch_up))]
+        if zero:
+            argv += ['--zero-compute']
     return Proc('lwr_sim', argv + ros_args(parameters))
 
 
@@ -284,12 +294,14 @@ def sim_max_catch_up(value):
         sim_node._MAX_CATCH_UP = saved
 
 
-def start_controller(parameters=None):
-    """``python -m lwr_hybrid_control.controller_node`` (its main spins an EventsExecutor)."""
+def start_controller(parameters=None, zero=False):
+    """``python -m lwr_hybrid_control.controller_node`` (its main spins an EventsExecutor); with
+    ``zero`` the same main with the control law taken out (this file's --role controller)."""
     values = {'use_sim_time': True}
     values.update(parameters or {})
-    return Proc('controller', [sys.executable, '-m', 'lwr_hybrid_control.controller_node']
-                + ros_args(values))
+    argv = ([sys.executable, os.path.abspath(__file__), '--role', 'controller', '--zero-compute']
+            if zero else [sys.executable, '-m', 'lwr_hybrid_control.controller_node'])
+    return Proc('controller', argv + ros_args(values))
 
 
 def start_trajectory(parameters=None):
@@ -333,7 +345,8 @@ class ClockMonitor:
     real_time_factor reports, optionally counts motor_torques and watches /rosout for the
     simulator's brake and skip-ahead warnings."""
 
-    def __init__(self, node, capacity, count_torques=False, watch_rosout=False, clock=True):
+    def __init__(self, node, capacity, count_torques=False, watch_rosout=False, clock=True,
+                 topic='/joint_states'):
         from rclpy.qos import QoSProfile
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64, Float64MultiArray
@@ -352,7 +365,7 @@ class ClockMonitor:
         self.backwards = 0             # /clock going back: a second simulator on this domain
         self.node = node
         if clock:                      # lock-step throughput: no extra joint_states reader
-            node.create_subscription(JointState, '/joint_states', self._on_clock, QoSProfile(depth=1000))
+            node.create_subscription(JointState, topic, self._on_clock, QoSProfile(depth=1000))
         node.create_subscription(Float64, '/lwr_sim/real_time_factor', self._on_rtf, 10)
         if count_torques:
             node.create_subscription(Float64MultiArray, '/motor_torques', self._on_torques,
@@ -573,13 +586,50 @@ def role_pong(message_set):
         rclpy.try_shutdown()
 
 
-def role_sim(max_catch_up):
-    """lwr_sim's own main with _MAX_CATCH_UP replaced (what-if of the catch-up limit)."""
-    import lwr_sim.sim_node as sim_node
-    sim_node._MAX_CATCH_UP = int(max_catch_up)
+def _node_argv():
+    """This process's argv for a node's main: the program and its ROS arguments only."""
     ros = sys.argv[sys.argv.index('--ros-args'):] if '--ros-args' in sys.argv else []
-    sys.argv = [sys.argv[0]] + ros
-    sim_node.main()
+    return [sys.argv[0]] + ros
+
+
+def role_sim(max_catch_up, zero):
+    """lwr_sim's own main with _MAX_CATCH_UP replaced (what-if of the catch-up limit) and/or the
+    physics taken out (the floor section)."""
+    import lwr_sim.sim_node as sim_node
+    if max_catch_up is not None:
+        sim_node._MAX_CATCH_UP = int(max_catch_up)
+    sys.argv = _node_argv()
+    with zero_compute() if zero else contextlib.nullcontext():
+        sim_node.main()
+
+
+def role_controller(zero):
+    """The controller's own main, with the control law taken out (the floor section)."""
+    import lwr_hybrid_control.controller_node as controller_node
+    sys.argv = _node_argv()
+    with zero_compute() if zero else contextlib.nullcontext():
+        controller_node.main()
+
+
+def role_paced_ping():
+    """The floor's paced ping side in its own process (the simulator's place)."""
+    import rclpy
+    rclpy.init()
+    ping = PacedPing(rclpy.get_default_context())
+    executor = events_executor(rclpy.get_default_context())
+    executor.add_node(ping.node)
+    from lwr_hybrid_control import spinning
+    try:
+        spinning.spin(executor, rclpy.get_default_context())
+    except KeyboardInterrupt:
+        pass
+    except RuntimeError:            # SIGINT inside a pybind11 call surfaces as RuntimeError
+        if rclpy.ok():
+            raise
+    finally:
+        executor.shutdown()
+        ping.node.destroy_node()
+        rclpy.try_shutdown()
 
 
 # ----------------------------------------------------------------------------- (2) lock-step
@@ -660,10 +710,12 @@ def lockstep_procs(duration):
 
 
 # ----------------------------------------------------------------------------- (3) real time
-def realtime_inproc(seconds, warmup=3.0, max_catch_up=None):
+def realtime_inproc(seconds, warmup=3.0, max_catch_up=None, zero=False):
+    """``zero``: with the computation taken out (zero_compute, the floor section)."""
     import rclpy
     capacity = int(seconds * 1.2 / PERIOD) + 10_000
-    with ros_context() as context, sim_max_catch_up(max_catch_up):
+    with ros_context() as context, sim_max_catch_up(max_catch_up), \
+            zero_compute() if zero else contextlib.nullcontext():
         system = make_system(context, sim={'lockstep': False})
         node = rclpy.create_node('bench_monitor', context=context)
         monitor = ClockMonitor(node, capacity)
@@ -713,13 +765,14 @@ def _direct_summary(analysis):
     return {k: analysis.get(k) for k in keep} if 'error' not in analysis else analysis
 
 
-def realtime_procs(seconds, warmup=3.0, py_spy=None, max_catch_up=None):
+def realtime_procs(seconds, warmup=3.0, py_spy=None, max_catch_up=None, zero=False):
     """Simulator and controller in their own processes, observed from this one. ``py_spy``: a
-    folder to profile both processes into instead of measuring (the profile section)."""
+    folder to profile both processes into instead of measuring (the profile section); ``zero``:
+    both with the computation taken out (zero_compute, the floor section)."""
     import rclpy
     capacity = int(seconds * 1.2 / PERIOD) + 10_000
-    sim = start_sim({'lockstep': False}, max_catch_up)
-    controller = start_controller()
+    sim = start_sim({'lockstep': False}, max_catch_up, zero=zero)
+    controller = start_controller(zero=zero)
     procs = {'lwr_sim': sim, 'controller': controller}
     result = {}
     try:
@@ -981,8 +1034,187 @@ def summarize_py_spy(path, top=12):
 
 
 # ----------------------------------------------------------------------------- report
+# ----------------------------------------------------------------------------- (7) floor
+@contextlib.contextmanager
+def zero_compute():
+    """The computation of a period taken out, everything else of the nodes kept: LwrPhysics.step
+    validates nothing and only counts the period (the state stands still, the sensors read as
+    before), HybridController.step returns a copy of its first torques on every later call.
+    Class attributes, so it holds for the nodes made inside (this process or a --role one)."""
+    from lwr_hybrid_control.hybrid_controller import HybridController
+    from lwr_sim.physics import LwrPhysics
+    physics_step, control_step = LwrPhysics.step, HybridController.step
+
+    def count_only(self, tau_m):
+        self._steps += 1
+
+    def first_torques(self, theta, theta_dot, t):
+        tau = getattr(self, '_bench_first_torques', None)
+        if tau is None:
+            tau = self._bench_first_torques = np.array(control_step(self, theta, theta_dot, t))
+        return tau
+
+    LwrPhysics.step, HybridController.step = count_only, first_torques
+    try:
+        yield
+    finally:
+        LwrPhysics.step, HybridController.step = physics_step, control_step
+
+
+class PacedPing:
+    """The simulator's messaging without the simulator: bench_sim.PingSide's ``minimal`` set
+    (JointState + WrenchStamped) sent by a 1 ms timer paced as lwr_sim paces its periods
+    (lwr_sim.pacing.RealTimeSchedule, sim_node._MAX_CATCH_UP), the JointState stamped with the
+    period (k * 1 ms) as joint_states is; the answers (Float64MultiArray) are only read."""
+
+    def __init__(self, context):
+        import bench_sim
+        import lwr_sim.sim_node as sim_node
+        from lwr_sim.pacing import RealTimeSchedule
+        self.ping = bench_sim.PingSide(context, 'minimal', node_name='bench_paced_ping', reply=False)
+        self.node = self.ping.node
+        self.schedule = RealTimeSchedule(PERIOD, sim_node._MAX_CATCH_UP)
+        self.steps = 0
+        self._stamp = self.ping.messages['js'].header.stamp
+        self.node.create_timer(PERIOD, self._tick)
+
+    def _tick(self):
+        behind, _ = self.schedule.tick(time.monotonic(), self.steps)
+        for _ in range(behind):
+            self.steps += 1
+            self._stamp.sec, self._stamp.nanosec = divmod(self.steps * 1_000_000, 1_000_000_000)
+            self.ping.send()
+
+
+def _paced_measurement(executor, monitor, seconds, warmup, ready, cpu_clock, pids=()):
+    """Spin until ``ready``, warm up, record ``seconds``: deadline analysis + CPU % of one core
+    (``cpu_clock()``: CPU seconds by name; ``pids``: the other processes, for the others %)."""
+    if not spin_for(executor, 30.0, ready):
+        raise RuntimeError('paced ping-pong: the other side was not discovered within 30 s')
+    spin_for(executor, warmup)
+    cpu0, load0, meter = cpu_clock(), load_average(), CpuMeter(pids)
+    monitor.start()
+    spin_for(executor, seconds, step=0.1)
+    monitor.stop()
+    cpu = cpu_clock()
+    wall, stamp = monitor.samples()
+    result = deadline_analysis(wall, stamp * 1e-9)
+    result.update({'cpu_percent': {k: 100.0 * (cpu[k] - cpu0[k]) / seconds
+                                   if cpu[k] is not None and cpu0[k] is not None else None for k in cpu},
+                   'cpu': meter.result(), 'domain_check': monitor.crosstalk(),
+                   'load_average_before': load0, 'load_average_after': load_average()})
+    return result
+
+
+def floor_pingpong_inproc(seconds, warmup=3.0):
+    """Paced ping, pong (bench_sim.PongSide) and the observer in one process and executor."""
+    import bench_sim
+    import rclpy
+    with ros_context() as context:
+        ping = PacedPing(context)
+        pong = bench_sim.PongSide(context, 'minimal')
+        observer = rclpy.create_node('bench_monitor', context=context)
+        monitor = ClockMonitor(observer, int(seconds * 1.2 / PERIOD) + 10_000,
+                               topic='bench_joint_states')
+        executor = events_executor(context)
+        nodes = (ping.node, pong.node, observer)
+        for node in nodes:
+            executor.add_node(node)
+        try:
+            result = _paced_measurement(
+                executor, monitor, seconds, warmup,
+                lambda: ping.ping.answers > 100 and monitor.last_stamp_ns is not None,
+                lambda: {'process': time.process_time()})
+            result['answers_per_period'] = None
+            result['layout'] = 'paced ping, pong and the observer: one process, one EventsExecutor'
+            return result
+        finally:
+            executor.shutdown()
+            for node in nodes:
+                node.destroy_node()
+
+
+def floor_pingpong_procs(seconds, warmup=3.0):
+    """Paced ping and pong each in its own process (the simulator's and the controller's places),
+    observed from this one."""
+    import rclpy
+    me = os.path.abspath(__file__)
+    procs = {'paced_ping': Proc('paced_ping', [sys.executable, me, '--role', 'paced-ping']),
+             'pong': Proc('pong', [sys.executable, me, '--role', 'pong', '--message-set', 'minimal'])}
+    result = {}
+    try:
+        with ros_context() as context:
+            observer = rclpy.create_node('bench_monitor', context=context)
+            monitor = ClockMonitor(observer, int(seconds * 1.2 / PERIOD) + 10_000,
+                                   topic='bench_joint_states')
+            executor = events_executor(context)
+            executor.add_node(observer)
+            try:
+                ready0 = {}
+
+                def ready():
+                    # the pong answers once it is matched: wait for 1 s of stamps after both
+                    # publishers are seen
+                    if observer.count_publishers('bench_torques') == 0 or monitor.last_stamp_ns is None:
+                        return False
+                    ready0.setdefault('at', time.monotonic())
+                    return time.monotonic() - ready0['at'] > 1.0
+                result.update(_paced_measurement(
+                    executor, monitor, seconds, warmup, ready,
+                    lambda: {name: _proc_cpu_seconds(p.pid) for name, p in procs.items()},
+                    [p.pid for p in procs.values()]))
+                result['answers_per_period'] = None
+                result['layout'] = 'paced ping and pong in their own processes, observer in a third'
+                return result
+            finally:
+                executor.shutdown()
+                observer.destroy_node()
+    finally:
+        result['exit'] = {name: p.stop() for name, p in reversed(list(procs.items()))}
+
+
+def floor(seconds, layouts):
+    out = {}
+    for layout in layouts:
+        print(f'[bench_all] floor {layout}: paced ping-pong, then the nodes without computation '
+              f'({seconds:g} s each; load average {load_average()})', file=sys.stderr, flush=True)
+        if layout == 'inproc':
+            out[layout] = {'paced_pingpong': floor_pingpong_inproc(seconds),
+                           'nodes_zero_compute': realtime_inproc(seconds, zero=True)}
+        else:
+            out[layout] = {'paced_pingpong': floor_pingpong_procs(seconds),
+                           'nodes_zero_compute': realtime_procs(seconds, zero=True)}
+    return out
+
+
 def _fmt(value, spec='.0f'):
     return '-' if value is None else format(value, spec)
+
+
+def _print_realtime_table(items):
+    print(f"  {'layout':<20}{'rate Hz':>8}{'jit p50':>8}{'jit p99':>8}{'jit max':>8}{'late p99':>9}"
+          f"{'misses':>7}{'1-tick':>7}{'miss %':>7}{'worst10s%':>10}{'dropped':>8}{'ans/per':>8}"
+          f"{'others%':>8}  load")
+    for layout, r in items:
+        if 'error' in r:
+            print(f'  {layout:<20} {r["error"]}')
+            continue
+        rows = [(layout, r)]
+        if 'direct' in r and 'error' not in r['direct']:
+            rows.append((f'{layout} (direct)', dict(r['direct'], answers_per_period=None)))
+        for name, x in rows:
+            print(f"  {name:<20}{_fmt(x['achieved_rate_hz'], '.1f'):>8}"
+                  f"{_fmt(x['jitter']['p50_ms'], '.3f'):>8}{_fmt(x['jitter']['p99_ms'], '.3f'):>8}"
+                  f"{_fmt(x['jitter']['max_ms'], '.1f'):>8}{_fmt(x['lateness']['p99_ms'], '.3f'):>9}"
+                  f"{x['deadline_misses']:>7}{x['late_one_tick']:>7}{_fmt(x['miss_percent'], '.2f'):>7}"
+                  f"{_fmt(x['worst_window_miss_percent'], '.2f'):>10}{x['dropped_periods']:>8}"
+                  f"{_fmt(x.get('answers_per_period'), '.3f'):>8}"
+                  f"{_fmt(r.get('cpu', {}).get('others_percent_of_one_core'), '.0f'):>8}  "
+                  f"{r.get('load_average_before')}->{r.get('load_average_after')}")
+        if 'exit' in r:
+            print(f"  {'':<20}exit after SIGINT: " + ', '.join(
+                f"{k} code {v['exit_code']} in {v['seconds_to_exit_after_sigint']} s"
+                + (f" (forced {v['forced']})" if v['forced'] else '') for k, v in r['exit'].items()))
 
 
 def print_report(result):
@@ -1015,28 +1247,21 @@ def print_report(result):
         print(f"\n(3) real time, 1 kHz requested, {result['args']['realtime_seconds']:g} s per layout "
               '(miss = period > 1 ms late, or dropped; 1-tick = misses 1-2 ms late; '
               'jitter = |interval - 1 ms|, ms)')
-        print(f"  {'layout':<16}{'rate Hz':>8}{'jit p50':>8}{'jit p99':>8}{'jit max':>8}{'late p99':>9}"
-              f"{'misses':>7}{'1-tick':>7}{'miss %':>7}{'worst10s%':>10}{'dropped':>8}{'ans/per':>8}{'others%':>8}  load")
-        for layout, r in rt.items():
-            if 'error' in r:
-                print(f'  {layout:<16} {r["error"]}')
-                continue
-            rows = [(layout, r)]
-            if 'direct' in r and 'error' not in r['direct']:
-                rows.append((f'{layout} (direct)', dict(r['direct'], answers_per_period=None)))
-            for name, x in rows:
-                print(f"  {name:<16}{_fmt(x['achieved_rate_hz'], '.1f'):>8}"
-                      f"{_fmt(x['jitter']['p50_ms'], '.3f'):>8}{_fmt(x['jitter']['p99_ms'], '.3f'):>8}"
-                      f"{_fmt(x['jitter']['max_ms'], '.1f'):>8}{_fmt(x['lateness']['p99_ms'], '.3f'):>9}"
-                      f"{x['deadline_misses']:>7}{x['late_one_tick']:>7}{_fmt(x['miss_percent'], '.2f'):>7}"
-                      f"{_fmt(x['worst_window_miss_percent'], '.2f'):>10}{x['dropped_periods']:>8}"
-                      f"{_fmt(x.get('answers_per_period'), '.3f'):>8}"
-                      f"{_fmt(r.get('cpu', {}).get('others_percent_of_one_core'), '.0f'):>8}  "
-                      f"{r.get('load_average_before')}->{r.get('load_average_after')}")
-            if 'exit' in r:
-                print(f"  {'':<16}exit after SIGINT: " + ', '.join(
-                    f"{k} code {v['exit_code']} in {v['seconds_to_exit_after_sigint']} s"
-                    + (f" (forced {v['forced']})" if v['forced'] else '') for k, v in r['exit'].items()))
+        _print_realtime_table(rt.items())
+    fl = result.get('floor')
+    if fl:
+        print(f"\n(7) floor at 1 kHz without our computation, {result['args']['realtime_seconds']:g} s "
+              "each (as (3); pp = bare ping-pong paced like lwr_sim, 0-compute = the nodes with "
+              "physics and control law taken out)")
+        _print_realtime_table((f'{layout} {label}', entry[key]) for layout, entry in fl.items()
+                              for key, label in (('paced_pingpong', 'pp'),
+                                                 ('nodes_zero_compute', '0-compute')))
+        for layout, entry in fl.items():
+            for key, label in (('paced_pingpong', 'pp'), ('nodes_zero_compute', '0-compute')):
+                r = entry[key]
+                cpu = r.get('cpu_percent') or {'process': r.get('process_cpu_percent')}
+                print(f"  CPU {layout} {label}: " + ', '.join(f'{k} {_fmt(v, ".0f")} %'
+                                                         for k, v in cpu.items()))
     c = result.get('compute')
     if c:
         s = c['controller_step']
@@ -1092,12 +1317,15 @@ def main():
     parser.add_argument('--periods', type=int, default=5000, help='physics periods timed')
     parser.add_argument('--steps', type=int, default=20000, help='controller steps timed')
     parser.add_argument('--layouts', default='inproc,procs', help='comma list of: inproc, procs')
-    parser.add_argument('--sections', default='messaging,lockstep,realtime,compute,breakdown,profile')
+    parser.add_argument('--sections',
+                        default='messaging,lockstep,realtime,compute,breakdown,profile,floor')
     parser.add_argument('--sim-max-catch-up', type=int, default=None,
                         help='what-if for the real-time section: replace lwr_sim\'s catch-up limit '
                              '(sim_node._MAX_CATCH_UP, 1) by this many periods per timer tick')
-    parser.add_argument('--role', choices=('pong', 'sim'), help=argparse.SUPPRESS)
-    parser.add_argument('--max-catch-up', type=int, default=20, help=argparse.SUPPRESS)
+    parser.add_argument('--role', choices=('pong', 'sim', 'controller', 'paced-ping'),
+                        help=argparse.SUPPRESS)
+    parser.add_argument('--max-catch-up', type=int, default=None, help=argparse.SUPPRESS)
+    parser.add_argument('--zero-compute', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--message-set', default='minimal', help=argparse.SUPPRESS)
     argv = sys.argv[1:]
     if '--ros-args' in argv:                  # the roles get ROS arguments; rclpy reads them
@@ -1107,7 +1335,11 @@ def main():
     if args.role == 'pong':
         return role_pong(args.message_set)
     if args.role == 'sim':
-        return role_sim(args.max_catch_up)
+        return role_sim(args.max_catch_up, args.zero_compute)
+    if args.role == 'controller':
+        return role_controller(args.zero_compute)
+    if args.role == 'paced-ping':
+        return role_paced_ping()
 
     layouts = [x for x in args.layouts.split(',') if x]
     sections = set(args.sections.split(','))
@@ -1180,6 +1412,8 @@ def main():
             else:
                 result['realtime']['procs'] = realtime_procs(
                     args.realtime_seconds, max_catch_up=args.sim_max_catch_up)
+    if 'floor' in sections:
+        result['floor'] = floor(args.realtime_seconds, layouts)
     if 'breakdown' in sections:
         section('breakdown')
         result['breakdown'] = breakdown(args.lockstep_seconds)

@@ -141,9 +141,11 @@ def _pingpong_topics():
 class PingSide:
     """The simulator's half of a bare ping-pong: publishes the state set, counts the answers.
 
-    ``count`` = state sets sent; ``publishers['js']`` tells when the pong side is matched."""
+    ``count`` = state sets sent; ``publishers['js']`` tells when the pong side is matched.
+    ``reply=False``: an answer is only read (as the real-time simulator stores its command), the
+    next set is sent by somebody else (bench_all's PacedPing, 1 kHz)."""
 
-    def __init__(self, context, message_set='sim', node_name='bench_ping'):
+    def __init__(self, context, message_set='sim', node_name='bench_ping', reply=True):
         import rclpy
         from std_msgs.msg import Float64MultiArray
         from sensor_msgs.msg import JointState
@@ -158,9 +160,18 @@ class PingSide:
                 msg.name = [f'lwr_joint_{i}' for i in range(1, 8)]
         self.count = 0
         self.values = np.linspace(0.1, 0.7, 7)
+        self.answers = 0
         self.node.create_subscription(Float64MultiArray, 'bench_torques',
-                                      lambda m: (np.array(m.data), self.send()), 10)
+                                      self._on_answer if reply else self._on_answer_only, 10)
         self._kick = None
+
+    def _on_answer(self, msg):
+        self._on_answer_only(msg)
+        self.send()
+
+    def _on_answer_only(self, msg):
+        np.array(msg.data)
+        self.answers += 1
 
     def send(self):
         self.count += 1
