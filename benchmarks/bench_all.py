@@ -565,16 +565,18 @@ def messaging_procs(duration, message_set):
     return rate, stats['cpu_us_per_round_trip'], stopped
 
 
-def role_pong(message_set):
+def _serve(make_node):
+    """Spin the node ``make_node(context)`` in this process until SIGINT, as the package's
+    executables spin theirs (lwr_hybrid_control.spinning): the --role pong / paced-ping processes."""
     import rclpy
-    import bench_sim
+    from lwr_hybrid_control import spinning
     rclpy.init()
-    pong = bench_sim.PongSide(None, message_set)
-    executor = events_executor(rclpy.get_default_context())
-    executor.add_node(pong.node)
+    context = rclpy.get_default_context()
+    node = make_node(context)
+    executor = events_executor(context)
+    executor.add_node(node)
     try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        spinning.spin(executor, context)
     except KeyboardInterrupt:
         pass
     except RuntimeError:            # SIGINT inside a pybind11 call surfaces as RuntimeError
@@ -582,8 +584,13 @@ def role_pong(message_set):
             raise
     finally:
         executor.shutdown()
-        pong.node.destroy_node()
+        node.destroy_node()
         rclpy.try_shutdown()
+
+
+def role_pong(message_set):
+    import bench_sim
+    _serve(lambda context: bench_sim.PongSide(context, message_set).node)
 
 
 def _node_argv():
@@ -613,23 +620,7 @@ def role_controller(zero):
 
 def role_paced_ping():
     """The floor's paced ping side in its own process (the simulator's place)."""
-    import rclpy
-    rclpy.init()
-    ping = PacedPing(rclpy.get_default_context())
-    executor = events_executor(rclpy.get_default_context())
-    executor.add_node(ping.node)
-    from lwr_hybrid_control import spinning
-    try:
-        spinning.spin(executor, rclpy.get_default_context())
-    except KeyboardInterrupt:
-        pass
-    except RuntimeError:            # SIGINT inside a pybind11 call surfaces as RuntimeError
-        if rclpy.ok():
-            raise
-    finally:
-        executor.shutdown()
-        ping.node.destroy_node()
-        rclpy.try_shutdown()
+    _serve(lambda context: PacedPing(context).node)
 
 
 # ----------------------------------------------------------------------------- (2) lock-step
