@@ -26,9 +26,17 @@ def as_finite_vector(value, length, name):
 
 
 def normalize_quaternion(quaternion, name='quaternion'):
-    """Unit quaternion ``[x, y, z, w]``; raises for a zero, tiny or non-finite one."""
+    """Unit quaternion ``[x, y, z, w]``; raises for a zero, tiny or non-finite one.
+
+    Any finite scale is divided out: the norm of components beyond ~1e154 overflows to inf (and
+    q / inf would be the zero quaternion), so such a quaternion is first scaled by its largest
+    component; 1e300 * q names the rotation q names."""
     q = as_finite_vector(quaternion, 4, name)
-    norm = np.linalg.norm(q)
+    with np.errstate(over='ignore'):
+        norm = np.linalg.norm(q)
+    if not np.isfinite(norm):
+        q = q / np.abs(q).max()
+        norm = np.linalg.norm(q)
     if norm < 1e-9:
         raise ValueError(f'{name} is zero (norm {norm:.3g}): it names no rotation')
     return q / norm

@@ -168,7 +168,7 @@ def _topic_cases(theta0):
         ('goal_pose', _pose([10.0, 0.0, 0.7]), 'controller', ['goal_pose', 'reach']),
         ('goal_pose', _pose(far, (NAN, 0.0, 0.0, 1.0)), 'controller', ['goal_pose', 'quaternion']),
         ('goal_pose', _pose(far, (0.0, 0.0, 0.0, 0.0)), 'controller', ['goal_pose', 'zero']),
-        ('goal_pose', _pose(far, (HUGE, 0.0, 0.0, HUGE)), 'controller', ['goal_pose', 'quaternion']),
+        ('goal_pose', _pose(far, (0.0, INF, 0.0, 1.0)), 'controller', ['goal_pose', 'quaternion']),
         ('goal_pose', _pose(far, q, 'map'), 'controller', ['goal_pose', "'map'"]),
         ('goal_pose', _pose(far, q, 'lwr_tcp'), 'controller', ['goal_pose', "'lwr_tcp'"]),
         ('goal_pose', PoseStamped(), 'controller', ['goal_pose', 'frame_id']),

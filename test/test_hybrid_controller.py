@@ -506,8 +506,10 @@ def test_non_unit_quaternion_is_normalised(robot):
     controller = make(robot)
     run(controller, equilibrium(robot), 1)
     quaternion = np.array([0.1, 0.2, 0.3, 0.9])
-    controller.set_goal_pose([-0.5, 0.1, 0.5], 3.0 * quaternion)
-    np.testing.assert_allclose(controller.filtered_goal[1], quaternion / np.linalg.norm(quaternion), atol=1e-12)
+    for scale in (3.0, 1e300):       # 1e300: its norm overflows; was refused as a 'zero' quaternion
+        controller.set_goal_pose([-0.5, 0.1, 0.5], scale * quaternion)
+        np.testing.assert_allclose(controller.filtered_goal[1], quaternion / np.linalg.norm(quaternion),
+                                   atol=1e-12)
 
 
 def test_non_finite_inputs_hold_the_last_good_torque(robot):

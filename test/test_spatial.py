@@ -1,4 +1,6 @@
 """Pins the conventions of lwr_hybrid_control.spatial: [x, y, z, w] quaternions, REP-103 rpy."""
+import warnings
+
 import numpy as np
 import pytest
 
@@ -45,6 +47,24 @@ def test_quaternion_is_normalised_and_bad_ones_refused():
         spatial.normalize_quaternion([0, np.inf, 0, 1])
     with pytest.raises(ValueError, match='4 values'):
         spatial.normalize_quaternion([0, 0, 1])
+
+
+def test_huge_quaternion_names_the_same_rotation():
+    """The norm of components beyond ~1e154 overflows; q / inf was the zero quaternion (a goal
+    refused as 'zero', a trajectory orientation accepted as zero, quaternion_to_matrix -> I)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')          # no overflow RuntimeWarning either
+        for scale in (1e160, 1e300, 1.7e308, -1e300):
+            np.testing.assert_allclose(spatial.normalize_quaternion(scale * Q_Z90),
+                                       np.sign(scale) * Q_Z90, atol=1e-15)
+        np.testing.assert_allclose(spatial.normalize_quaternion([1.7e308, -1.7e308, 1.7e308, 1.7e308]),
+                                   [0.5, -0.5, 0.5, 0.5], atol=1e-15)
+        # 180 degrees about x, not the identity
+        np.testing.assert_allclose(spatial.quaternion_to_matrix([1e200, 0, 0, 0]),
+                                   np.diag([1.0, -1.0, -1.0]), atol=1e-15)
+    # tiny ones still name no rotation
+    with pytest.raises(ValueError, match='is zero'):
+        spatial.normalize_quaternion(1e-200 * Q_Z90)
 
 
 def test_rpy_convention_pinned():

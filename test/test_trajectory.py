@@ -111,9 +111,10 @@ def test_two_waypoints_hold_the_second_after_the_approach():
 
 
 def test_constant_orientation_and_normalisation():
-    trajectory = table_i(orientation=[0.0, 0.0, 2.0, 0.0])  # normalised
-    for t in np.linspace(0, 10, 23):
-        np.testing.assert_allclose(trajectory.sample(t).quaternion, [0, 0, 1, 0], atol=1e-15)
+    for scale in (2.0, 1e300):       # normalised (1e300: its norm overflows, was the zero quaternion)
+        trajectory = table_i(orientation=[0.0, 0.0, scale, 0.0])
+        for t in np.linspace(0, 10, 23):
+            np.testing.assert_allclose(trajectory.sample(t).quaternion, [0, 0, 1, 0], atol=1e-15)
 
 
 def test_per_waypoint_orientations_are_slerped():
