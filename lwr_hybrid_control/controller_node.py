@@ -36,7 +36,7 @@ from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
 from lwr_hybrid_control.throttle import Listened, ThrottledLog
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, pose_values, wrench_values
-from lwr_hybrid_control.hybrid_controller import ControllerConfig, HybridController
+from lwr_hybrid_control.hybrid_controller import LENGTH_SCALE_RANGE, ControllerConfig, HybridController
 from lwr_hybrid_control.robot import TCP_FRAME, RobotModel
 
 BASE_FRAME = 'lwr_base_link'
@@ -104,7 +104,7 @@ _PARAMETERS = {
                                         's; 0 = none', (0.0, 1.0)),
     'torque_limits': (ParameterType.PARAMETER_DOUBLE_ARRAY, 'motor torque limits, 7 values, Nm', None),
     'length_scale': (ParameterType.PARAMETER_DOUBLE,
-                     'length p of the pseudo-twists (Eq. 16), m', (1e-3, 100.0)),
+                     'length p of the pseudo-twists (Eq. 16), m', LENGTH_SCALE_RANGE),
     'metric': (ParameterType.PARAMETER_STRING, "metric of the filters (Eq. 13): 'identity' or 'delta'", None),
     'max_linear_speed': (ParameterType.PARAMETER_DOUBLE, 'setpoint speed limit, m/s', (1e-4, 10.0)),
     'max_angular_speed': (ParameterType.PARAMETER_DOUBLE, 'setpoint angular speed limit, rad/s', (1e-4, 20.0)),

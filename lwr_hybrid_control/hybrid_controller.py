@@ -38,6 +38,8 @@ from .kinestatic import KinestaticFilter, validate_selection_vector
 
 #: dt used for rate limits and integration is clamped to this (a stalled loop must not jump), s.
 MAX_STEP_DT = 0.02
+LENGTH_SCALE_RANGE = (1e-3, 100.0)   # m: length p of the pseudo-twists (Eq. 16); beyond, the
+                                     # filters' scaled rotation parts under- or overflow
 
 _YAML_CACHE = {}
 
@@ -67,10 +69,20 @@ def _vector(value, length, name, minimum=None, strict=False):
     return tuple(float(v) for v in vector)
 
 
+def _norm(v):
+    """|v| of a short vector: sqrt(v.v), or math.hypot where v.v overflows (components > 1e154;
+    a setpoint 1e300 m away must move at the speed limit, not stand still)."""
+    squared = float(v @ v)
+    return math.sqrt(squared) if squared < math.inf else math.hypot(*v)
+
+
 def _scalar(value, name, minimum=None, strict=False, maximum=None):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ValueError(f'{name} must be a number, got {value!r}')
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:                       # an int beyond the float range
+        raise ValueError(f'{name} must be finite, got an integer of {len(str(abs(value)))} digits') from None
     if not math.isfinite(value):
         raise ValueError(f'{name} must be finite, got {value}')
     if minimum is not None and (value <= minimum if strict else value < minimum):
@@ -143,7 +155,7 @@ class ControllerConfig:
             return vector
 
         def posture(value):
-            if value is None or len(value) == 0:
+            if value is None or (np.ndim(value) == 1 and len(value) == 0):
                 return ()
             return _vector(value, 7, 'nullspace_posture')
 
@@ -179,7 +191,8 @@ class ControllerConfig:
                 'setpoint_velocity_time_constant',
                 lambda v: _scalar(v, 'setpoint_velocity_time_constant', 0.0, maximum=1.0)),
             'torque_limits': check('torque_limits', lambda v: _vector(v, 7, 'torque_limits', 0.0, strict=True)),
-            'length_scale': check('length_scale', lambda v: _scalar(v, 'length_scale', 0.0, strict=True)),
+            'length_scale': check('length_scale', lambda v: _scalar(v, 'length_scale', LENGTH_SCALE_RANGE[0],
+                                                                    maximum=LENGTH_SCALE_RANGE[1])),
             'metric': check('metric', metric),
             'max_linear_speed': check('max_linear_speed', lambda v: _scalar(v, 'max_linear_speed', 0.0, True)),
             'max_angular_speed': check('max_angular_speed', lambda v: _scalar(v, 'max_angular_speed', 0.0, True)),
@@ -426,9 +439,15 @@ class HybridController:
         p = spatial.as_finite_vector(position, 3, 'goal position')
         R = spatial.quaternion_to_matrix(spatial.normalize_quaternion(quaternion_xyzw, 'goal quaternion'))
         if frame == 'compliant':
-            p, R = self._o_c + self._R_c @ p, self._R_c @ R
+            with np.errstate(over='ignore', invalid='ignore'):
+                p, R = self._o_c + self._R_c @ p, self._R_c @ R
         elif frame != 'base':
             raise ValueError(f"goal frame must be 'base' or 'compliant', got {frame!r}")
+        if not np.isfinite(p).all():
+            raise ValueError(f'goal position {np.asarray(position, dtype=float).tolist()} (frame {frame!r}) '
+                             f'overflows in the base frame: {p.tolist()}')
+        if self._started:
+            self._filtered_goal_pose(p, R)             # raises before anything is kept
         self._goal_position, self._goal_rotation = p, R
         if self._started:
             self._refilter_goal_pose()
@@ -438,9 +457,14 @@ class HybridController:
         origin, 'compliant' = Σ_c axes about o_c. ValueError on NaN/Inf or an unknown frame."""
         w = spatial.as_finite_vector(wrench, 6, 'goal wrench')
         if frame == 'compliant':
-            w = self._filter.base_from_compliant(w)
+            with np.errstate(over='ignore', invalid='ignore'):
+                w = self._filter.base_from_compliant(w)
         elif frame != 'base':
             raise ValueError(f"goal frame must be 'base' or 'compliant', got {frame!r}")
+        if not np.isfinite(w).all():
+            raise ValueError(f'goal wrench {np.asarray(wrench, dtype=float).tolist()} (frame {frame!r}) '
+                             f'overflows in the base frame: {np.asarray(w).tolist()}')
+        self._filtered_goal_wrench(w)                  # raises before anything is kept
         self._goal_wrench_base = np.array(w)
         self._refilter_goal_wrench()
 
@@ -450,6 +474,23 @@ class HybridController:
         t = _scalar(time, 'measured wrench time')
         self._measured_sensor = w
         self._measured_time = t
+
+    def _filtered_goal_pose(self, p, R):
+        """The consistent goal of pose (p, R) (Eq. 14); ValueError if it is not finite."""
+        with np.errstate(over='ignore', invalid='ignore'):
+            p_f, R_f = self._filter.filter_pose(p, R)
+        if not (np.isfinite(p_f).all() and np.isfinite(R_f).all()):
+            raise ValueError(f'goal position {np.asarray(p).tolist()}: its filtered goal overflows')
+        return p_f, R_f
+
+    def _filtered_goal_wrench(self, w_base):
+        """The consistent wrench goal w_a (Eq. 14) of a base-frame wrench; ValueError if not finite."""
+        f = self._filter
+        with np.errstate(over='ignore', invalid='ignore'):
+            w_a = f.filter_wrench(f.compliant_from_base(w_base))
+        if not np.isfinite(w_a).all():
+            raise ValueError(f'goal wrench {np.asarray(w_base).tolist()}: its filtered wrench overflows')
+        return w_a
 
     def _refilter_goal_pose(self):
         f = self._filter
@@ -486,10 +527,10 @@ class HybridController:
         """
         goal_p, goal_R = self.filtered_goal_position, self.filtered_goal_rotation
         delta = goal_p - self.setpoint_position
-        distance = math.sqrt(float(delta @ delta))
+        distance = _norm(delta)
         reach = self._v_max * dt
         twist = self.setpoint_twist                   # filled with the steps, then divided by dt
-        if distance > reach:
+        if not distance <= reach:
             step = delta * (reach / distance)
             self.setpoint_position = self.setpoint_position + step
             twist[:3] = step
@@ -553,7 +594,7 @@ class HybridController:
         moving = False
         for part in (slice(0, 3), slice(3, 6)):
             d = delta[part]
-            size = math.sqrt(float(d @ d))
+            size = _norm(d)
             if size <= reach:
                 w[part] = self.filtered_wrench[part]
             else:
@@ -600,7 +641,7 @@ class HybridController:
         if theta.shape != (robot.n,) or theta_dot.shape != (robot.n,):
             return self._fallback(f'theta/theta_dot must have {robot.n} values')
         if not (math.isfinite(float(theta @ theta) + float(theta_dot @ theta_dot)) and math.isfinite(time)):
-            return self._fallback('non-finite theta, theta_dot or time')
+            return self._fallback('non-finite (or beyond 1e150) theta, theta_dot or time')
         dt = 0.0 if self._last_time is None else time - self._last_time
         dt = 0.0 if dt < 0.0 else (MAX_STEP_DT if dt > MAX_STEP_DT else dt)
         self._last_time = time

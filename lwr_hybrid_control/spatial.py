@@ -16,7 +16,7 @@ def as_finite_vector(value, length, name):
     """Return ``value`` as a float array of ``length`` entries, or raise ValueError saying why."""
     try:
         vector = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as error:
+    except (TypeError, ValueError, OverflowError) as error:     # Overflow: an int beyond 1.8e308
         raise ValueError(f'{name} must be a list of {length} numbers: {error}') from None
     if vector.size != length:
         raise ValueError(f'{name} must have {length} values, got {vector.size}')

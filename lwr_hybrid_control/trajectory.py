@@ -37,6 +37,9 @@ class TrajectorySample(NamedTuple):
     velocity: np.ndarray    # (3,) m/s, base frame
 
 
+_MIN_JERK_PEAK_RATE = 1.875        # max of ds/dtau of min_jerk, at tau = 0.5
+
+
 def min_jerk(tau):
     """Quintic time scaling ``(s, ds/dtau)`` on ``tau`` in [0, 1]: s(0)=0, s(1)=1, with zero
     first and second derivatives at both ends."""
@@ -98,9 +101,9 @@ def validate_orientations(orientation, count):
 def validate_segment_duration(value):
     try:
         duration = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f'segment_duration must be a positive number of seconds, got '
-                         f'{value!r}') from None
+                         f'{value!r:.40}') from None
     if not math.isfinite(duration) or duration <= 0.0:
         raise ValueError(f'segment_duration must be positive and finite (s), got {duration}')
     return duration
@@ -109,8 +112,12 @@ def validate_segment_duration(value):
 def validate_cycles(value):
     if isinstance(value, bool) or not isinstance(value, (int, np.integer, float, np.floating)):
         raise ValueError(f'cycles must be a non-negative integer (0 = forever), got {value!r}')
-    if not math.isfinite(value) or value != int(value):
-        raise ValueError(f'cycles must be a non-negative integer (0 = forever), got {value!r}')
+    try:
+        whole = math.isfinite(value) and value == int(value)
+    except OverflowError:                       # an int beyond the float range
+        whole = False
+    if not whole:
+        raise ValueError(f'cycles must be a non-negative integer (0 = forever), got {value!r:.40}')
     if value < 0:
         raise ValueError(f'cycles must be non-negative (0 = forever), got {int(value)}')
     return int(value)
@@ -130,14 +137,33 @@ class CyclicTrajectory:
         self.cycles = validate_cycles(cycles)
         self.orientations = validate_orientations(orientation, len(self.waypoints))
         self.cycle_length = len(self.waypoints) - 1  # segments per cycle
+        self._check_segments_representable()
         self.segment_count = (1 + self.cycles * self.cycle_length) if self.cycles else None
-        self.duration = (self.segment_count * self.segment_duration if self.cycles
+        self.duration = (float(self.segment_count) * self.segment_duration if self.cycles
                          else math.inf)
+        if self.cycles and not math.isfinite(self.duration):
+            raise ValueError(f'cycles = {self.cycles} of {self.cycle_length} segments of '
+                             f'{self.segment_duration:g} s: the duration overflows (0 = forever)')
         self._zero = np.zeros(3)
 
     def __repr__(self):
         return (f'CyclicTrajectory({len(self.waypoints)} waypoints, segment_duration='
                 f'{self.segment_duration}, cycles={self.cycles})')
+
+    def _check_segments_representable(self):
+        """Finite waypoints far apart (1e308 and -1e308) make a segment's displacement or its
+        peak speed (min-jerk: 1.875 x displacement / duration) overflow to inf: the path would
+        sample Inf and NaN goals. ValueError naming the segment instead."""
+        for segment in range(1 + self.cycle_length):      # S -> 1, then one whole cycle
+            start, end = self.segment_waypoints(segment)
+            with np.errstate(over='ignore', invalid='ignore'):
+                step = self.waypoints[end] - self.waypoints[start]
+                peak = step * (_MIN_JERK_PEAK_RATE / self.segment_duration)
+            if not (np.isfinite(step).all() and np.isfinite(peak).all()):
+                raise ValueError(
+                    f'waypoints {start} -> {end} ({self.waypoints[start].tolist()} -> '
+                    f'{self.waypoints[end].tolist()}) are too far apart for a segment of '
+                    f'{self.segment_duration:g} s: the displacement or the speed overflows')
 
     def segment_waypoints(self, segment):
         """Indices ``(start, end)`` of the waypoints of segment ``segment`` (0 = S -> 1)."""
@@ -162,8 +188,12 @@ class CyclicTrajectory:
             return self._hold(0)
         if t >= self.duration:
             return self._hold(self.segment_waypoints(self.segment_count - 1)[1])
+        periods = t / self.segment_duration
+        if not math.isfinite(periods):
+            raise ValueError(f'trajectory time {t:g} s is beyond what segments of '
+                             f'{self.segment_duration:g} s can count')
         segment = int(t // self.segment_duration)
-        tau = t / self.segment_duration - segment
+        tau = periods - segment
         if tau >= 1.0:  # rounding at a boundary
             segment, tau = segment + 1, 0.0
         start, end = self.segment_waypoints(segment)

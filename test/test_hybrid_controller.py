@@ -308,6 +308,56 @@ def test_goal_in_the_compliant_frame(robot):
     np.testing.assert_allclose(controller.filtered_wrench, np.zeros(6), atol=1e-12)   # s = 0: no force axis
 
 
+def test_goals_that_overflow_are_refused_and_the_last_good_goal_stays(robot):
+    """Finite but extreme goals (components near 1.8e308) overflow when brought from the
+    compliant frame to the base frame; they were kept as [.., inf, ..] and every later period
+    faulted. Refused now, naming the goal, with the last good goal and wrench in force."""
+    controller = make(robot, compliant_frame=[0, 0, 0, 0, 0, 0.7], selection_vector=Z_FORCE)
+    theta = equilibrium(robot)
+    _, t = run(controller, theta, 1)
+    controller.set_goal_pose([0.01, 0.0, 0.0], [0, 0, 0, 1], frame='compliant')
+    controller.set_goal_wrench([0, 0, 5.0, 0, 0, 0], frame='compliant')
+    goal, wrench = controller.filtered_goal, controller.filtered_wrench.copy()
+    with pytest.raises(ValueError, match='goal position .* overflows'):
+        controller.set_goal_pose([1.7e308, 1.7e308, 0.0], [0, 0, 0, 1], frame='compliant')
+    with pytest.raises(ValueError, match='goal wrench .* overflows'):
+        controller.set_goal_wrench([1.7e308, 1.7e308, 0, 0, 0, 0], frame='compliant')
+    np.testing.assert_array_equal(controller.filtered_goal[0], goal[0])
+    np.testing.assert_array_equal(controller.filtered_wrench, wrench)
+    taus, _ = run(controller, theta, 50, t0=t)
+    assert controller.fault_count == 0 and np.isfinite(taus).all()
+
+
+def test_a_goal_beyond_1e154_moves_the_setpoint_at_the_speed_limit(robot):
+    """|delta| by sqrt(delta . delta) overflowed to inf, the step delta * (reach / inf) was 0: the
+    setpoint of a goal 1e300 m away stood still (the core's contract is finite input; the node
+    refuses goals beyond the reach)."""
+    controller = make(robot)
+    theta = equilibrium(robot)
+    _, t = run(controller, theta, 1)
+    p0 = controller.setpoint[0].copy()
+    controller.set_goal_pose(p0 + [1e300, 0.0, 0.0], [0, 0, 0, 1])
+    run(controller, theta, 10, t0=t)
+    v_max = controller.config.max_linear_speed
+    np.testing.assert_allclose(controller.setpoint[0], p0 + [10 * v_max * DT, 0.0, 0.0], atol=1e-12)
+    controller.set_goal_wrench([0.0, 0.0, 1e300, 0.0, 0.0, 0.0])       # no force axis: filtered to 0
+    assert controller.fault_count == 0
+
+
+@pytest.mark.parametrize('changes, named', [
+    ({'length_scale': 5e-324}, 'length_scale'), ({'length_scale': 1e308}, 'length_scale'),
+    ({'length_scale': 10 ** 400}, 'length_scale'), ({'stiffness': [10 ** 400] + [1500.0] * 5}, 'stiffness'),
+    ({'nullspace_posture': 5.0}, 'nullspace_posture'), ({'damping_ratio': 10 ** 400}, 'damping_ratio')])
+def test_extreme_configuration_values_are_refused_naming_the_field(robot, changes, named):
+    """A length scale of 5e-324 m made the wrench filter NaN (every period faulted), 1e308 m the
+    setpoint; an int beyond the float range raised OverflowError, a scalar posture TypeError."""
+    controller = make(robot)
+    before = controller.config
+    with pytest.raises(ValueError, match=named):
+        controller.configure(changes)
+    assert controller.config == before
+
+
 def test_measured_wrench_is_brought_to_the_compliant_frame(robot):
     frame = [-0.3, 0.1, 0.4, 0.2, -0.1, 0.7]
     controller = make(robot, compliant_frame=frame)

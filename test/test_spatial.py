@@ -47,6 +47,8 @@ def test_quaternion_is_normalised_and_bad_ones_refused():
         spatial.normalize_quaternion([0, np.inf, 0, 1])
     with pytest.raises(ValueError, match='4 values'):
         spatial.normalize_quaternion([0, 0, 1])
+    with pytest.raises(ValueError, match='4 numbers'):          # an int beyond 1.8e308: was OverflowError
+        spatial.normalize_quaternion([0, 0, 10 ** 400, 1])
 
 
 def test_huge_quaternion_names_the_same_rotation():

@@ -1,5 +1,6 @@
 """Cyclic goal path of Sec. V-A (Table I): order, smoothness, cycles, orientation, validation."""
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -115,6 +116,28 @@ def test_constant_orientation_and_normalisation():
         trajectory = table_i(orientation=[0.0, 0.0, scale, 0.0])
         for t in np.linspace(0, 10, 23):
             np.testing.assert_allclose(trajectory.sample(t).quaternion, [0, 0, 1, 0], atol=1e-15)
+
+
+@pytest.mark.parametrize('waypoints, duration, cycles, message', [
+    ([1e308, 0, 0, -1e308, 0, 0], 1.0, 0, r'waypoints 0 -> 1 .* too far apart'),      # step overflows
+    ([0, 0, 0, 1, 0, 0, 1e308, 0, 0], 1.0, 0, r'waypoints 1 -> 2 .* too far apart'),   # peak speed
+    ([0, 0, 0, 1, 0, 0], 5e-324, 0, r'too far apart for a segment of 4.94066e-324 s'),
+    ([0, 0, 0, 1, 0, 0], 10 ** 400, 0, 'segment_duration must be a positive number'),
+    ([0, 0, 0, 1, 0, 0], 1.0, 10 ** 400, 'cycles must be a non-negative integer'),
+    ([0, 0, 0, 1, 0, 0], 1e300, 10 ** 300, 'the duration overflows')])
+def test_paths_that_overflow_are_refused(waypoints, duration, cycles, message):
+    """Finite waypoints 2e308 apart sampled Inf and NaN goals (the node would publish them);
+    ints beyond the float range raised OverflowError."""
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        with pytest.raises(ValueError, match=message):
+            CyclicTrajectory(waypoints, duration, cycles=cycles)
+
+
+def test_a_time_beyond_the_segment_count_is_refused():
+    trajectory = CyclicTrajectory([0, 0, 0, 1, 0, 0], 1e-300)
+    with pytest.raises(ValueError, match='beyond what segments of 1e-300 s can count'):
+        trajectory.sample(1e10)
 
 
 def test_per_waypoint_orientations_are_slerped():

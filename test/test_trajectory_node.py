@@ -128,6 +128,7 @@ def test_bad_parameters_are_refused_and_the_old_path_goes_on(system):
         ('waypoints', [0.0, 0.0, 0.0, 1.0, 1.0], 'length 5 is not a multiple of 3'),
         ('waypoints', [0.0, 0.0, 0.5], 'at least 2 points'),
         ('waypoints', [0.0, 0.0, 0.5, float('nan'), 0.0, 0.0], 'NaN'),
+        ('waypoints', [1e308, 0.0, 0.0, -1e308, 0.0, 0.0], 'too far apart'),   # was published as Inf
         ('segment_duration', -1.0, 'segment_duration'),
         ('orientation', [0.0, 0.0, 0.0, 0.0], 'is zero'),
         ('orientation', [0.0, 0.0, 1.0], 'one quaternion x y z w'),
