@@ -79,6 +79,14 @@ _LINK_RGBA = ([1.0, 0.55, 0.1, 1.0], [0.75, 0.75, 0.78, 1.0])   # alternating li
 _JOINT_RGBA = [0.35, 0.35, 0.38, 1.0]
 
 
+_FAR_BEYOND_REACH = 10.0     # m from the base: the LWR reaches ~1.2 m
+
+
+def _rounded(values):
+    """Values for a message: 4 significant digits, plain floats (np.round overflows near 1.8e308)."""
+    return [float(f'{v:.4g}') for v in np.asarray(values, dtype=float).reshape(-1)]
+
+
 def _vec(value, length, name):
     return tuple(float(v) for v in spatial.as_finite_vector(value, length, name))
 
@@ -130,8 +138,12 @@ class SimConfig:
             raise ValueError(f'control_period must be in (0, 0.1] s, got {self.control_period}')
         put('control_period', period)
         substeps = self.physics_substeps
-        if isinstance(substeps, bool) or int(substeps) != substeps or not 1 <= int(substeps) <= 1000:
-            raise ValueError(f'physics_substeps must be an integer in [1, 1000], got {substeps}')
+        try:
+            whole = not isinstance(substeps, bool) and int(substeps) == substeps
+        except (TypeError, ValueError, OverflowError):        # NaN, Inf, not a number
+            whole = False
+        if not whole or not 1 <= int(substeps) <= 1000:
+            raise ValueError(f'physics_substeps must be an integer in [1, 1000], got {substeps!r:.40}')
         put('physics_substeps', int(substeps))
         for name, allow_zero in (('joint_stiffness', False), ('joint_damping', True),
                                  ('rotor_inertia', False), ('motor_viscous_friction', True),
@@ -170,8 +182,9 @@ class SimConfig:
         _positive(solref, 'contact_solref')
         put('contact_solref', solref)
         solimp = _vec(self.contact_solimp, 5, 'contact_solimp')
-        if not (0 < solimp[0] <= solimp[1] < 1 and solimp[2] > 0):
-            raise ValueError('contact_solimp must satisfy 0 < dmin <= dmax < 1 and width > 0, got '
+        if not (0 < solimp[0] <= solimp[1] < 1 and solimp[2] > 0 and 0 < solimp[3] < 1 and solimp[4] >= 1):
+            raise ValueError('contact_solimp (dmin, dmax, width, midpoint, power) must satisfy '
+                             '0 < dmin <= dmax < 1, width > 0, 0 < midpoint < 1 and power >= 1, got '
                              f'{list(solimp)}')
         put('contact_solimp', solimp)
         if self.initial_tcp_pose is not None and len(self.initial_tcp_pose) == 0:
@@ -593,7 +606,7 @@ class LwrPhysics:
     def _check_q(self, q, name='q'):
         q = spatial.as_finite_vector(q, N_JOINTS, name)
         if np.any(q < self._lower - 1e-12) or np.any(q > self._upper + 1e-12):
-            raise ValueError(f'{name} outside the joint limits: {np.round(q, 4).tolist()}')
+            raise ValueError(f'{name} outside the joint limits: {_rounded(q)}')
         return q
 
     def gravity_torques(self, q=None):
@@ -634,6 +647,10 @@ class LwrPhysics:
         (position 1e-6 m, orientation 1e-5 rad).
         """
         target_p, target_R = spatial.pose_from_xyzrpy(pose6, 'initial_tcp_pose')
+        distance = math.hypot(*target_p)
+        if not distance <= _FAR_BEYOND_REACH:           # no iterations on it (their norms overflow)
+            raise ValueError(f'initial_tcp_pose {_rounded(pose6)} is not reachable within the joint '
+                             f'limits: {distance:.4g} m from the base')
         m, d = self.model, self._scratch
         seed_q = np.array(self.config.initial_joint_positions if q_seed is None else q_seed, float)
         seed_q = np.clip(seed_q, self._lower, self._upper)
@@ -672,7 +689,7 @@ class LwrPhysics:
             if best is not None and start is seed_q:
                 break
         if best is None:
-            raise ValueError(f'initial_tcp_pose {list(np.round(pose6, 4))} is not reachable '
+            raise ValueError(f'initial_tcp_pose {_rounded(pose6)} is not reachable '
                              'within the joint limits')
         return best
 

@@ -1,6 +1,8 @@
 """The plant (lwr_sim.physics): kinematics/dynamics against Pinocchio, elastic joints (Eq. 1-3)
 against an exact solution, integrator convergence, F/T sign convention, contact, brakes."""
 import dataclasses
+import re
+import warnings
 
 import mujoco
 import numpy as np
@@ -97,6 +99,32 @@ def test_defaults_mirror_config_file():
     assert set(values) - names == {'lockstep', 'real_time_factor', 'command_timeout',
                                    'republish_period', 'disturbance_point', 'clock_period'}
     assert SimConfig.from_yaml() == SimConfig()
+
+
+@pytest.mark.parametrize('field, value, message', [
+    ('physics_substeps', float('nan'), 'physics_substeps must be an integer'),     # was 'cannot convert float NaN'
+    ('physics_substeps', float('inf'), 'physics_substeps must be an integer'),     # was OverflowError
+    ('contact_solimp', (0.95, 0.99, 0.001, 7.0, 2.0), 'midpoint'),                   # was passed to MuJoCo
+    ('contact_solimp', (0.95, 0.99, 0.001, 0.5, -5.0), 'power >= 1'),
+])
+def test_config_values_refused_naming_the_field(field, value, message):
+    with pytest.raises(ValueError, match=message):
+        SimConfig(**{field: value})
+
+
+def test_unreachable_poses_and_limits_are_reported_in_plain_numbers():
+    """np.round overflowed near 1.8e308 (the message said inf, with a RuntimeWarning) and numpy
+    scalars showed as np.float64(...); a pose 1e308 m away went into the IK iterations."""
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        with pytest.raises(ValueError, match=re.escape('initial_tcp_pose [5.0, 0.0, 0.0, 0.0, 0.0, 0.0] '
+                                                       'is not reachable')):
+            LwrPhysics(SimConfig(initial_tcp_pose=[5, 0, 0, 0, 0, 0]))
+        with pytest.raises(ValueError, match=re.escape('[1e+308, 0.0, 0.0, 0.0, 0.0, 0.0] is not reachable '
+                                                       'within the joint limits: 1e+308 m from the base')):
+            LwrPhysics(SimConfig(initial_tcp_pose=[1e308, 0, 0, 0, 0, 0]))
+        with pytest.raises(ValueError, match=re.escape('outside the joint limits: [1e+308, 1e+308')):
+            LwrPhysics().reset([1e308] * 7)
 
 
 def test_config_validation():
