@@ -342,7 +342,8 @@ class ControllerNode(Node):
             p = np.array(position)
             if frame == 'compliant':
                 task = self._core.kinestatic_filter
-                p = np.asarray(task.compliant_position) + np.asarray(task.compliant_rotation) @ p
+                with np.errstate(over='ignore', invalid='ignore'):    # 1e308 in Σ_c: inf, refused below
+                    p = np.asarray(task.compliant_position) + np.asarray(task.compliant_rotation) @ p
             distance = math.hypot(*p)
             if not distance <= self._reach:
                 self._log.warning(
