@@ -28,9 +28,10 @@ def as_finite_vector(value, length, name):
 def normalize_quaternion(quaternion, name='quaternion'):
     """Unit quaternion ``[x, y, z, w]``; raises for a zero, tiny or non-finite one.
 
-    Any finite scale is divided out: the norm of components beyond ~1e154 overflows to inf (and
-    q / inf would be the zero quaternion), so such a quaternion is first scaled by its largest
-    component; 1e300 * q names the rotation q names."""
+    Any finite scale from 1e-9 up is divided out: the norm of components beyond ~1e154 overflows
+    to inf (and q / inf would be the zero quaternion), so such a quaternion is first scaled by its
+    largest component; 1e300 * q names the rotation q names. A norm below 1e-9 is refused as zero
+    (a default-constructed message, or a direction that is rounding noise)."""
     q = as_finite_vector(quaternion, 4, name)
     with np.errstate(over='ignore'):
         norm = np.linalg.norm(q)
