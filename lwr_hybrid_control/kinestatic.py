@@ -117,9 +117,16 @@ def projector(A, metric):
         raise ValueError('subspace matrix contains NaN or Inf')
     if A.shape[1] == 0:
         return np.zeros((6, 6))
+    # P is the same for A D, D diagonal (the span): columns scaled to a largest entry of 1, so
+    # that 1e-6 e_i is not taken for degenerate nor 1e160 e_i overflows A^T M A
+    columns = np.abs(A).max(axis=0)
+    if not columns.all():
+        raise ValueError(f'subspace matrix column {int(np.flatnonzero(columns == 0.0)[0])} is zero: '
+                         'it spans no direction')
+    A = A / columns
     gram = A.T @ M @ A
     singular_values = np.linalg.svd(gram, compute_uv=False)
-    scale = max(1.0, float(np.abs(A).max()) ** 2 * float(np.abs(M).max()))
+    scale = max(1.0, float(np.abs(M).max()))
     if singular_values[-1] <= _SINGULAR_TOL * scale:
         raise ValueError(
             'A^T M A is singular: the metric is degenerate on this subspace (the Delta metric is, '
@@ -146,7 +153,7 @@ def twist_transform(R, d):
     d = spatial.as_finite_vector(d, 3, 'translation d')
     K = np.zeros((6, 6))
     K[:3, :3] = R
-    K[:3, 3:] = spatial.skew(d) @ R
+    K[:3, 3:] = _coupling(d, R)
     K[3:, 3:] = R
     return K
 
@@ -158,9 +165,18 @@ def wrench_transform(R, d):
     d = spatial.as_finite_vector(d, 3, 'translation d')
     G = np.zeros((6, 6))
     G[:3, :3] = R
-    G[3:, :3] = spatial.skew(d) @ R
+    G[3:, :3] = _coupling(d, R)
     G[3:, 3:] = R
     return G
+
+
+def _coupling(d, R):
+    """``[d]x R`` of Eq. 20; ValueError if it overflows (|d| near 1.8e308)."""
+    with np.errstate(over='ignore', invalid='ignore'):
+        C = spatial.skew(d) @ R
+    if not np.isfinite(C).all():
+        raise ValueError(f'translation d {d.tolist()} is too large: [d]x R overflows')
+    return C
 
 
 def _check_length_scale(length_scale):
@@ -218,7 +234,12 @@ def change_wrench_frame(wrench, R_from, p_from, R_to, p_to):
     R_to = spatial.validate_rotation(R_to, 'rotation of the target frame')
     p_from = spatial.as_finite_vector(p_from, 3, 'position of the source frame')
     p_to = spatial.as_finite_vector(p_to, 3, 'position of the target frame')
-    return wrench_transform(R_to.T @ R_from, R_to.T @ (p_from - p_to)) @ w
+    with np.errstate(over='ignore', invalid='ignore'):
+        d = R_to.T @ (p_from - p_to)
+    if not np.isfinite(d).all():
+        raise ValueError(f'source frame at {p_from.tolist()} and target frame at {p_to.tolist()} are too '
+                         'far apart: their offset overflows')
+    return wrench_transform(R_to.T @ R_from, d) @ w
 
 
 # --------------------------------------------------------------------------- the filter

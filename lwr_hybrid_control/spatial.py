@@ -100,13 +100,18 @@ def skew(vector):
 
 
 def log3(rotation):
-    """Rotation vector (axis * angle, rad) of a rotation matrix."""
-    return np.asarray(pin.log3(np.asarray(rotation, dtype=float)), dtype=float)
+    """Rotation vector (axis * angle, rad) of a rotation matrix (ValueError if it is none)."""
+    return np.asarray(pin.log3(validate_rotation(rotation)), dtype=float)
 
 
 def exp3(rotation_vector):
-    """Rotation matrix of a rotation vector (axis * angle, rad)."""
-    return np.asarray(pin.exp3(np.asarray(rotation_vector, dtype=float).reshape(3)), dtype=float)
+    """Rotation matrix of a rotation vector (axis * angle, rad); ValueError for NaN/Inf or an
+    angle whose norm overflows."""
+    v = as_finite_vector(rotation_vector, 3, 'rotation vector')
+    R = np.asarray(pin.exp3(v), dtype=float)
+    if not np.isfinite(R).all():
+        raise ValueError(f'rotation vector {v.tolist()} is too large: its angle overflows')
+    return R
 
 
 def slerp(q0, q1, s):

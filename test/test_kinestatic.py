@@ -1,5 +1,6 @@
 """Kinestatic filtering, paper Sec. III-IV: the worked example (Eqs. 17-25), properties, the filter."""
 import itertools
+import warnings
 
 import numpy as np
 import pytest
@@ -602,6 +603,32 @@ def test_bad_length_scale(scale):
         kin.KinestaticFilter(INSERTION, length_scale=scale)
     with pytest.raises(ValueError, match='length_scale must be positive'):
         kin.pseudo_wrench(np.zeros(6), scale)
+
+
+def test_extreme_finite_inputs_are_refused_naming_the_problem_or_handled_exactly():
+    """Finite values near 1.8e308 overflowed inside: exp3 gave a NaN rotation, projector raised
+    OverflowError (and took 1e-6 e_i for a degenerate metric), [d]x R became inf, and a wrench
+    moved between frames 2e308 apart was refused naming an internal 'translation d'."""
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        with pytest.raises(ValueError, match='rotation vector .* too large'):
+            kin.pose_from_pseudo_twist(np.zeros(3), np.eye(3), [0, 0, 0, 1e308, 1e308, 0], 1.0)
+        with pytest.raises(ValueError, match='rotation vector contains NaN'):
+            spatial.exp3([np.nan, 0, 0])
+        with pytest.raises(ValueError, match='not orthonormal'):
+            spatial.log3(2 * np.eye(3))                  # was [0, 0, 0]
+        expected = np.diag([1.0, 1.0, 0, 0, 0, 0])
+        for scale in (1e-6, 1e160, 1e300):               # the span of A is what counts
+            np.testing.assert_allclose(kin.projector(np.eye(6)[:, :2] * scale, 'identity'), expected,
+                                       atol=1e-15)
+        with pytest.raises(ValueError, match='column 1 is zero'):
+            kin.projector(np.eye(6)[:, :2] * [1.0, 0.0], 'identity')
+        with pytest.raises(ValueError, match=r'translation d .* too large: \[d\]x R overflows'):
+            kin.twist_transform(spatial.rpy_to_matrix([0, 0, 0.7]), [1.7e308] * 3)
+        with pytest.raises(ValueError, match='too large'):
+            kin.wrench_transform(spatial.rpy_to_matrix([0, 0, 0.7]), [1.7e308] * 3)
+        with pytest.raises(ValueError, match='too far apart'):
+            kin.change_wrench_frame([1, 0, 0, 0, 0, 0], np.eye(3), [1e308, 0, 0], np.eye(3), [-1e308, 0, 0])
 
 
 def test_non_finite_and_non_rotation_inputs():
