@@ -47,8 +47,8 @@ class ForceController:
         for name, value in (('force_kp', kp), ('force_ki', ki), ('integral_limit', limit)):
             if np.any(value < 0.0):
                 raise ValueError(f'{name} must be >= 0 on every axis, got {value.tolist()}')
-        fade_time = float(fade_time)
-        if not np.isfinite(fade_time) or fade_time < 0.0:
+        fade_time = spatial.as_finite_scalar(fade_time, 'force fade_time')
+        if fade_time < 0.0:
             raise ValueError(f'force fade_time must be >= 0 s, got {fade_time}')
         if bumpless and hasattr(self, 'kp') and np.any(kp != self.kp):
             self._rebase_target = self.output.copy()

@@ -79,12 +79,7 @@ def _norm(v):
 def _scalar(value, name, minimum=None, strict=False, maximum=None):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ValueError(f'{name} must be a number, got {value!r}')
-    try:
-        value = float(value)
-    except OverflowError:                       # an int beyond the float range
-        raise ValueError(f'{name} must be finite, got an integer of {len(str(abs(value)))} digits') from None
-    if not math.isfinite(value):
-        raise ValueError(f'{name} must be finite, got {value}')
+    value = spatial.as_finite_scalar(value, name)
     if minimum is not None and (value <= minimum if strict else value < minimum):
         raise ValueError(f"{name} must be {'>' if strict else '>='} {minimum:g}, got {value:g}")
     if maximum is not None and value > maximum:

@@ -6,6 +6,8 @@ REP-103 fixed-axis X-Y-Z convention (R = Rz(yaw) Ry(pitch) Rx(roll)). 6-vectors 
 ``[x, y, z, rx, ry, rz]``. The SO(3) exponential and logarithm come from Pinocchio.
 Every function validates its input and raises ``ValueError`` naming the problem.
 """
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -23,6 +25,23 @@ def as_finite_vector(value, length, name):
     if not np.all(np.isfinite(vector)):
         raise ValueError(f'{name} contains NaN or Inf: {vector.tolist()}')
     return vector
+
+
+def as_finite_scalar(value, name):
+    """Return ``value`` as a finite float, or raise ValueError naming ``name`` (for a bool, a
+    string, NaN/Inf, or an int beyond the float range)."""
+    if isinstance(value, (bool, str, bytes)):
+        raise ValueError(f'{name} must be a number, got {value!r}')
+    try:
+        number = float(value)
+    except OverflowError:
+        raise ValueError(f'{name} must be finite, got an integer of {len(str(abs(int(value))))} '
+                         'digits') from None
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be a number, got {value!r:.60}') from None
+    if not math.isfinite(number):
+        raise ValueError(f'{name} must be finite, got {number}')
+    return number
 
 
 def normalize_quaternion(quaternion, name='quaternion'):

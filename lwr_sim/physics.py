@@ -133,8 +133,8 @@ class SimConfig:
         def put(name, value):
             object.__setattr__(self, name, value)
 
-        period = float(self.control_period)
-        if not math.isfinite(period) or period <= 0 or period > 0.1:
+        period = spatial.as_finite_scalar(self.control_period, 'control_period')
+        if period <= 0 or period > 0.1:
             raise ValueError(f'control_period must be in (0, 0.1] s, got {self.control_period}')
         put('control_period', period)
         substeps = self.physics_substeps
@@ -154,10 +154,7 @@ class SimConfig:
             put(name, vector)
         for name in ('brake_torque_factor', 'tool_mass', 'tool_compensation_mass',
                      'surface_friction'):
-            value = float(getattr(self, name))
-            if not math.isfinite(value):
-                raise ValueError(f'{name} must be finite, got {value}')
-            put(name, value)
+            put(name, spatial.as_finite_scalar(getattr(self, name), name))
         if self.brake_torque_factor < 1.0:
             raise ValueError('brake_torque_factor must be >= 1 (brakes hold at least the motor '
                              f'torque limits), got {self.brake_torque_factor}')
@@ -892,8 +889,8 @@ class LwrPhysics:
 
     def set_tool_mass(self, mass):
         """Tool mass (kg) on the sensor body; inertia scaled from the URDF tool's."""
-        mass = float(mass)
-        if not math.isfinite(mass) or not 0.0 <= mass <= 20.0:
+        mass = spatial.as_finite_scalar(mass, 'tool_mass')
+        if not 0.0 <= mass <= 20.0:
             raise ValueError(f'tool_mass must be in [0, 20] kg, got {mass}')
         self.config = self.config.replace(tool_mass=mass)
         self._apply_tool_mass(mass)

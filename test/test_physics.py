@@ -106,6 +106,9 @@ def test_defaults_mirror_config_file():
     ('physics_substeps', float('inf'), 'physics_substeps must be an integer'),     # was OverflowError
     ('contact_solimp', (0.95, 0.99, 0.001, 7.0, 2.0), 'midpoint'),                   # was passed to MuJoCo
     ('contact_solimp', (0.95, 0.99, 0.001, 0.5, -5.0), 'power >= 1'),
+    ('control_period', 10 ** 400, 'control_period must be finite'),                 # was OverflowError
+    ('tool_mass', 10 ** 400, 'tool_mass must be finite'),
+    ('surface_friction', 'high', 'surface_friction must be a number'),
 ])
 def test_config_values_refused_naming_the_field(field, value, message):
     with pytest.raises(ValueError, match=message):

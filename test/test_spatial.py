@@ -1,4 +1,5 @@
 """Pins the conventions of lwr_hybrid_control.spatial: [x, y, z, w] quaternions, REP-103 rpy."""
+import re
 import warnings
 
 import numpy as np
@@ -67,6 +68,16 @@ def test_huge_quaternion_names_the_same_rotation():
     # tiny ones still name no rotation
     with pytest.raises(ValueError, match='is zero'):
         spatial.normalize_quaternion(1e-200 * Q_Z90)
+
+
+@pytest.mark.parametrize('value, message', [
+    (float('nan'), 'x must be finite, got nan'), (float('-inf'), 'x must be finite, got -inf'),
+    (10 ** 400, 'x must be finite, got an integer of 401 digits'), (True, 'x must be a number, got True'),
+    ('1.0', "x must be a number, got '1.0'"), (None, 'x must be a number, got None')])
+def test_as_finite_scalar_refuses_naming_the_value(value, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        spatial.as_finite_scalar(value, 'x')
+    assert spatial.as_finite_scalar(np.float32(0.5), 'x') == 0.5 and spatial.as_finite_scalar(3, 'x') == 3.0
 
 
 def test_rpy_convention_pinned():
