@@ -40,6 +40,11 @@ from .kinestatic import KinestaticFilter, validate_selection_vector
 MAX_STEP_DT = 0.02
 LENGTH_SCALE_RANGE = (1e-3, 100.0)   # m: length p of the pseudo-twists (Eq. 16); beyond, the
                                      # filters' scaled rotation parts under- or overflow
+# Beyond any arm, and small enough that no product of the filters (Eq. 13-20) can overflow: the core
+# refuses goal positions and compliant-frame origins farther from the base, and goal forces and
+# moments larger (the node refuses far less: beyond the arm's reach and the F/T range)
+POSITION_LIMIT = 1e3                 # m
+WRENCH_LIMIT = 1e6                   # N for the force, Nm for the moment
 
 _YAML_CACHE = {}
 
@@ -67,13 +72,6 @@ def _vector(value, length, name, minimum=None, strict=False):
             relation = '>' if strict else '>='
             raise ValueError(f'{name} must be {relation} {minimum:g} on every axis, got {vector.tolist()}')
     return tuple(float(v) for v in vector)
-
-
-def _norm(v):
-    """|v| of a short vector: sqrt(v.v), or math.hypot where v.v overflows (components > 1e154;
-    a setpoint 1e300 m away must move at the speed limit, not stand still)."""
-    squared = float(v @ v)
-    return math.sqrt(squared) if squared < math.inf else math.hypot(*v)
 
 
 def _scalar(value, name, minimum=None, strict=False, maximum=None):
@@ -159,6 +157,14 @@ class ControllerConfig:
                 raise ValueError(f"metric must be 'identity' or 'delta', got {value!r}")
             return value.strip().lower()
 
+        def compliant_frame(value):
+            frame = _vector(value, 6, 'compliant_frame')
+            distance = math.hypot(*frame[:3])
+            if not distance <= POSITION_LIMIT:
+                raise ValueError(f'compliant_frame origin {list(frame[:3])} is {distance:.4g} m from the base, '
+                                 f'beyond {POSITION_LIMIT:g} m')
+            return frame
+
         def application_point(value):
             if value not in ('tcp', 'compliant_origin'):
                 raise ValueError(f"force_application_point must be 'tcp' or 'compliant_origin', got {value!r}")
@@ -166,7 +172,7 @@ class ControllerConfig:
 
         values = {
             'selection_vector': check('selection_vector', selection),
-            'compliant_frame': check('compliant_frame', lambda v: _vector(v, 6, 'compliant_frame')),
+            'compliant_frame': check('compliant_frame', compliant_frame),
             'stiffness': check('stiffness', lambda v: _vector(v, 6, 'stiffness', 0.0)),
             'damping_ratio': check('damping_ratio', damping_ratio),
             'force_kp': check('force_kp', lambda v: _vector(v, 6, 'force_kp', 0.0)),
@@ -434,15 +440,14 @@ class HybridController:
         p = spatial.as_finite_vector(position, 3, 'goal position')
         R = spatial.quaternion_to_matrix(spatial.normalize_quaternion(quaternion_xyzw, 'goal quaternion'))
         if frame == 'compliant':
-            with np.errstate(over='ignore', invalid='ignore'):
+            with np.errstate(over='ignore', invalid='ignore'):       # 1e308 in Σ_c: inf, refused below
                 p, R = self._o_c + self._R_c @ p, self._R_c @ R
         elif frame != 'base':
             raise ValueError(f"goal frame must be 'base' or 'compliant', got {frame!r}")
-        if not np.isfinite(p).all():
-            raise ValueError(f'goal position {np.asarray(position, dtype=float).tolist()} (frame {frame!r}) '
-                             f'overflows in the base frame: {p.tolist()}')
-        if self._started:
-            self._filtered_goal_pose(p, R)             # raises before anything is kept
+        distance = math.hypot(*p)
+        if not distance <= POSITION_LIMIT:
+            raise ValueError(f'goal position {np.asarray(position, dtype=float).tolist()} (frame {frame!r}) is '
+                             f'{distance:.4g} m from the base, beyond {POSITION_LIMIT:g} m')
         self._goal_position, self._goal_rotation = p, R
         if self._started:
             self._refilter_goal_pose()
@@ -451,15 +456,14 @@ class HybridController:
         """Goal wrench (the environment on the tool, DESIGN.md): 'base' = base axes about the base
         origin, 'compliant' = Σ_c axes about o_c. ValueError on NaN/Inf or an unknown frame."""
         w = spatial.as_finite_vector(wrench, 6, 'goal wrench')
+        force, moment = math.hypot(*w[:3]), math.hypot(*w[3:])
+        if not (force <= WRENCH_LIMIT and moment <= WRENCH_LIMIT):   # checked before any product
+            raise ValueError(f'goal wrench {w.tolist()} (frame {frame!r}): |f| = {force:.4g} N, |m| = '
+                             f'{moment:.4g} Nm, beyond {WRENCH_LIMIT:g}')
         if frame == 'compliant':
-            with np.errstate(over='ignore', invalid='ignore'):
-                w = self._filter.base_from_compliant(w)
+            w = self._filter.base_from_compliant(w)
         elif frame != 'base':
             raise ValueError(f"goal frame must be 'base' or 'compliant', got {frame!r}")
-        if not np.isfinite(w).all():
-            raise ValueError(f'goal wrench {np.asarray(wrench, dtype=float).tolist()} (frame {frame!r}) '
-                             f'overflows in the base frame: {np.asarray(w).tolist()}')
-        self._filtered_goal_wrench(w)                  # raises before anything is kept
         self._goal_wrench_base = np.array(w)
         self._refilter_goal_wrench()
 
@@ -469,23 +473,6 @@ class HybridController:
         t = _scalar(time, 'measured wrench time')
         self._measured_sensor = w
         self._measured_time = t
-
-    def _filtered_goal_pose(self, p, R):
-        """The consistent goal of pose (p, R) (Eq. 14); ValueError if it is not finite."""
-        with np.errstate(over='ignore', invalid='ignore'):
-            p_f, R_f = self._filter.filter_pose(p, R)
-        if not (np.isfinite(p_f).all() and np.isfinite(R_f).all()):
-            raise ValueError(f'goal position {np.asarray(p).tolist()}: its filtered goal overflows')
-        return p_f, R_f
-
-    def _filtered_goal_wrench(self, w_base):
-        """The consistent wrench goal w_a (Eq. 14) of a base-frame wrench; ValueError if not finite."""
-        f = self._filter
-        with np.errstate(over='ignore', invalid='ignore'):
-            w_a = f.filter_wrench(f.compliant_from_base(w_base))
-        if not np.isfinite(w_a).all():
-            raise ValueError(f'goal wrench {np.asarray(w_base).tolist()}: its filtered wrench overflows')
-        return w_a
 
     def _refilter_goal_pose(self):
         f = self._filter
@@ -522,10 +509,10 @@ class HybridController:
         """
         goal_p, goal_R = self.filtered_goal_position, self.filtered_goal_rotation
         delta = goal_p - self.setpoint_position
-        distance = _norm(delta)
+        distance = math.sqrt(float(delta @ delta))
         reach = self._v_max * dt
         twist = self.setpoint_twist                   # filled with the steps, then divided by dt
-        if not distance <= reach:
+        if distance > reach:
             step = delta * (reach / distance)
             self.setpoint_position = self.setpoint_position + step
             twist[:3] = step
@@ -589,7 +576,7 @@ class HybridController:
         moving = False
         for part in (slice(0, 3), slice(3, 6)):
             d = delta[part]
-            size = _norm(d)
+            size = math.sqrt(float(d @ d))
             if size <= reach:
                 w[part] = self.filtered_wrench[part]
             else:
@@ -636,7 +623,7 @@ class HybridController:
         if theta.shape != (robot.n,) or theta_dot.shape != (robot.n,):
             return self._fallback(f'theta/theta_dot must have {robot.n} values')
         if not (math.isfinite(float(theta @ theta) + float(theta_dot @ theta_dot)) and math.isfinite(time)):
-            return self._fallback('non-finite (or beyond 1e150) theta, theta_dot or time')
+            return self._fallback('non-finite (or beyond ~1e154) theta, theta_dot or time')
         dt = 0.0 if self._last_time is None else time - self._last_time
         dt = 0.0 if dt < 0.0 else (MAX_STEP_DT if dt > MAX_STEP_DT else dt)
         self._last_time = time

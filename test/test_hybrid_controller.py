@@ -308,40 +308,41 @@ def test_goal_in_the_compliant_frame(robot):
     np.testing.assert_allclose(controller.filtered_wrench, np.zeros(6), atol=1e-12)   # s = 0: no force axis
 
 
-def test_goals_that_overflow_are_refused_and_the_last_good_goal_stays(robot):
-    """Finite but extreme goals (components near 1.8e308) overflow when brought from the
-    compliant frame to the base frame; they were kept as [.., inf, ..] and every later period
-    faulted. Refused now, naming the goal, with the last good goal and wrench in force."""
-    controller = make(robot, compliant_frame=[0, 0, 0, 0, 0, 0.7], selection_vector=Z_FORCE)
+def test_goals_beyond_the_core_limits_are_refused_and_the_last_good_goal_stays(robot):
+    """Finite but extreme goals (components near 1.8e308) overflowed in the compliant-to-base
+    conversion or in the filters (a goal set before the first period only at the anchor, one kept
+    across a frame change only there): kept as inf, every later period faulted for good. The core
+    now refuses positions beyond POSITION_LIMIT from the base and wrenches beyond WRENCH_LIMIT at
+    set time, so no filter product can overflow, before or after the start."""
+    from lwr_hybrid_control.hybrid_controller import POSITION_LIMIT, WRENCH_LIMIT
+    frame = [0.1, 0.0, 0.3, 0.7, 0.3, 0.2]
     theta = equilibrium(robot)
-    _, t = run(controller, theta, 1)
-    controller.set_goal_pose([0.01, 0.0, 0.0], [0, 0, 0, 1], frame='compliant')
-    controller.set_goal_wrench([0, 0, 5.0, 0, 0, 0], frame='compliant')
-    goal, wrench = controller.filtered_goal, controller.filtered_wrench.copy()
-    with pytest.raises(ValueError, match='goal position .* overflows'):
-        controller.set_goal_pose([1.7e308, 1.7e308, 0.0], [0, 0, 0, 1], frame='compliant')
-    with pytest.raises(ValueError, match='goal wrench .* overflows'):
-        controller.set_goal_wrench([1.7e308, 1.7e308, 0, 0, 0, 0], frame='compliant')
-    np.testing.assert_array_equal(controller.filtered_goal[0], goal[0])
-    np.testing.assert_array_equal(controller.filtered_wrench, wrench)
-    taus, _ = run(controller, theta, 50, t0=t)
-    assert controller.fault_count == 0 and np.isfinite(taus).all()
-
-
-def test_a_goal_beyond_1e154_moves_the_setpoint_at_the_speed_limit(robot):
-    """|delta| by sqrt(delta . delta) overflowed to inf, the step delta * (reach / inf) was 0: the
-    setpoint of a goal 1e300 m away stood still (the core's contract is finite input; the node
-    refuses goals beyond the reach)."""
-    controller = make(robot)
-    theta = equilibrium(robot)
-    _, t = run(controller, theta, 1)
-    p0 = controller.setpoint[0].copy()
-    controller.set_goal_pose(p0 + [1e300, 0.0, 0.0], [0, 0, 0, 1])
-    run(controller, theta, 10, t0=t)
-    v_max = controller.config.max_linear_speed
-    np.testing.assert_allclose(controller.setpoint[0], p0 + [10 * v_max * DT, 0.0, 0.0], atol=1e-12)
-    controller.set_goal_wrench([0.0, 0.0, 1e300, 0.0, 0.0, 0.0])       # no force axis: filtered to 0
-    assert controller.fault_count == 0
+    for started in (False, True):
+        controller = make(robot, compliant_frame=frame, selection_vector=[1, 0, 0, 0, 0, 0])
+        t = run(controller, theta, 1)[1] if started else 0.0
+        controller.set_goal_pose([0.01, 0.0, 0.0], [0, 0, 0, 1], frame='compliant')
+        controller.set_goal_wrench([5.0, 0, 0, 0, 0, 0], frame='compliant')
+        goal, wrench = controller._goal_position.copy(), controller._goal_wrench_base.copy()
+        for position, where in (([1.7e308, 1.7e308, 0.0], 'compliant'), ([1.7e308] * 3, 'compliant'),
+                                ([POSITION_LIMIT * 1.01, 0.0, 0.0], 'base')):
+            with pytest.raises(ValueError, match=r'goal position .* m from the base, beyond 1000 m'):
+                controller.set_goal_pose(position, [0, 0, 0, 1], frame=where)
+        for w in ([1.7e308, 1.7e308, 0, 0, 0, 0], [0, 0, 0, 0, 0, WRENCH_LIMIT * 1.01]):
+            with pytest.raises(ValueError, match=r'goal wrench .* beyond 1e\+06'):
+                controller.set_goal_wrench(w, frame='compliant')
+        np.testing.assert_array_equal(controller._goal_position, goal)
+        np.testing.assert_array_equal(controller._goal_wrench_base, wrench)
+        # a frame change re-filters the kept goals: still finite
+        controller.configure({'compliant_frame': [-0.2, 0.1, 0.4, -0.5, 0.2, 1.0]})
+        taus, _ = run(controller, theta, 50, t0=t)
+        assert controller.fault_count == 0 and np.isfinite(taus).all()
+        assert np.isfinite(controller.filtered_goal[0]).all() and np.isfinite(controller.filtered_wrench).all()
+    # a compliant frame beyond the limit is refused as a whole (config unchanged)
+    before = controller.config
+    for origin in ([1e306, 0, 0], [1e300, 1e300, 0], [POSITION_LIMIT * 1.01, 0, 0]):
+        with pytest.raises(ValueError, match='compliant_frame origin .* beyond 1000 m'):
+            controller.configure({'compliant_frame': origin + [0, 0, 0.7]})
+    assert controller.config == before
 
 
 @pytest.mark.parametrize('changes, named', [
