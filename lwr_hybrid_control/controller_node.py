@@ -36,7 +36,8 @@ from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
 from lwr_hybrid_control.throttle import Listened, ThrottledLog
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, pose_values, wrench_values
-from lwr_hybrid_control.hybrid_controller import LENGTH_SCALE_RANGE, ControllerConfig, HybridController
+from lwr_hybrid_control.hybrid_controller import ControllerConfig, HybridController
+from lwr_hybrid_control.kinestatic import LENGTH_SCALE_RANGE
 from lwr_hybrid_control.robot import TCP_FRAME, RobotModel
 
 BASE_FRAME = 'lwr_base_link'

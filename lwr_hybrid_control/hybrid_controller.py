@@ -34,12 +34,10 @@ from . import resources, spatial
 from .force import ForceController
 from .impedance import (cartesian_inertia, damping_design, impedance_torque, joint_limit_torque,
                         nullspace_torque, pose_error)
-from .kinestatic import KinestaticFilter, validate_selection_vector
+from .kinestatic import LENGTH_SCALE_RANGE, KinestaticFilter, validate_selection_vector
 
 #: dt used for rate limits and integration is clamped to this (a stalled loop must not jump), s.
 MAX_STEP_DT = 0.02
-LENGTH_SCALE_RANGE = (1e-3, 100.0)   # m: length p of the pseudo-twists (Eq. 16); beyond, the
-                                     # filters' scaled rotation parts under- or overflow
 # Beyond any arm, and small enough that no product of the filters (Eq. 13-20) can overflow: the core
 # refuses goal positions and compliant-frame origins farther from the base, and goal forces and
 # moments larger (the node refuses far less: beyond the arm's reach and the F/T range)

@@ -179,13 +179,20 @@ def _coupling(d, R):
     return C
 
 
+LENGTH_SCALE_RANGE = (1e-3, 100.0)   # m: length p of the pseudo-twists (Eq. 16); beyond, the
+                                     # scaled rotation parts under- or overflow (5e-324: NaN filters)
+
+
 def _check_length_scale(length_scale):
     try:
         value = float(length_scale)
-    except (TypeError, ValueError):
-        raise ValueError(f'length_scale must be positive (a length in m), got {length_scale!r}') from None
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f'length_scale must be positive (a length in m), got {spatial.short_repr(length_scale)}') from None
     if not np.isfinite(value) or value <= 0.0:
         raise ValueError(f'length_scale must be positive and finite (a length in m), got {value}')
+    low, high = LENGTH_SCALE_RANGE
+    if not low <= value <= high:
+        raise ValueError(f'length_scale must be within [{low:g}, {high:g}] m, got {value:g}')
     return value
 
 

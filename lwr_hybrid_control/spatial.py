@@ -27,18 +27,26 @@ def as_finite_vector(value, length, name):
     return vector
 
 
+def short_repr(value, limit=40):
+    """``repr(value)`` for a message, at most ``limit`` characters; an int too long to print
+    (Python refuses beyond 4300 digits) by its number of digits."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        return f'an integer of ~{int(value.bit_length() * 0.30103) + 1} digits'
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + '...'
+
+
 def as_finite_scalar(value, name):
     """Return ``value`` as a finite float, or raise ValueError naming ``name`` (for a bool, a
     string, NaN/Inf, or an int beyond the float range)."""
     if isinstance(value, (bool, str, bytes)):
-        raise ValueError(f'{name} must be a number, got {value!r}')
+        raise ValueError(f'{name} must be a number, got {short_repr(value, 60)}')
     try:
         number = float(value)
     except OverflowError:
-        raise ValueError(f'{name} must be finite, got an integer of {len(str(abs(int(value))))} '
-                         'digits') from None
+        raise ValueError(f'{name} must be finite, got {short_repr(value)}') from None
     except (TypeError, ValueError):
-        raise ValueError(f'{name} must be a number, got {value!r:.60}') from None
+        raise ValueError(f'{name} must be a number, got {short_repr(value, 60)}') from None
     if not math.isfinite(number):
         raise ValueError(f'{name} must be finite, got {number}')
     return number

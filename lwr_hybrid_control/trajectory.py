@@ -103,7 +103,7 @@ def validate_segment_duration(value):
         duration = float(value)
     except (TypeError, ValueError, OverflowError):
         raise ValueError(f'segment_duration must be a positive number of seconds, got '
-                         f'{value!r:.40}') from None
+                         f'{spatial.short_repr(value)}') from None
     if not math.isfinite(duration) or duration <= 0.0:
         raise ValueError(f'segment_duration must be positive and finite (s), got {duration}')
     return duration
@@ -117,7 +117,7 @@ def validate_cycles(value):
     except OverflowError:                       # an int beyond the float range
         whole = False
     if not whole:
-        raise ValueError(f'cycles must be a non-negative integer (0 = forever), got {value!r:.40}')
+        raise ValueError(f'cycles must be a non-negative integer (0 = forever), got {spatial.short_repr(value)}')
     if value < 0:
         raise ValueError(f'cycles must be non-negative (0 = forever), got {int(value)}')
     return int(value)
@@ -139,10 +139,13 @@ class CyclicTrajectory:
         self.cycle_length = len(self.waypoints) - 1  # segments per cycle
         self._check_segments_representable()
         self.segment_count = (1 + self.cycles * self.cycle_length) if self.cycles else None
-        self.duration = (float(self.segment_count) * self.segment_duration if self.cycles
-                         else math.inf)
+        try:
+            self.duration = (float(self.segment_count) * self.segment_duration if self.cycles
+                             else math.inf)
+        except OverflowError:                   # more segments than a float counts
+            self.duration = math.inf
         if self.cycles and not math.isfinite(self.duration):
-            raise ValueError(f'cycles = {self.cycles} of {self.cycle_length} segments of '
+            raise ValueError(f'cycles = {spatial.short_repr(self.cycles)} of {self.cycle_length} segments of '
                              f'{self.segment_duration:g} s: the duration overflows (0 = forever)')
         self._zero = np.zeros(3)
 

@@ -83,8 +83,8 @@ _FAR_BEYOND_REACH = 10.0     # m from the base: the LWR reaches ~1.2 m
 
 
 def _rounded(values):
-    """Values for a message: 4 significant digits, plain floats (np.round overflows near 1.8e308)."""
-    return [float(f'{v:.4g}') for v in np.asarray(values, dtype=float).reshape(-1)]
+    """Values for a message: 4 decimals, plain floats (np.round overflows near 1.8e308)."""
+    return [round(float(v), 4) for v in np.asarray(values, dtype=float).reshape(-1)]
 
 
 def _vec(value, length, name):
@@ -143,7 +143,7 @@ class SimConfig:
         except (TypeError, ValueError, OverflowError):        # NaN, Inf, not a number
             whole = False
         if not whole or not 1 <= int(substeps) <= 1000:
-            raise ValueError(f'physics_substeps must be an integer in [1, 1000], got {substeps!r:.40}')
+            raise ValueError(f'physics_substeps must be an integer in [1, 1000], got {spatial.short_repr(substeps)}')
         put('physics_substeps', int(substeps))
         for name, allow_zero in (('joint_stiffness', False), ('joint_damping', True),
                                  ('rotor_inertia', False), ('motor_viscous_friction', True),

@@ -605,6 +605,16 @@ def test_bad_length_scale(scale):
         kin.pseudo_wrench(np.zeros(6), scale)
 
 
+@pytest.mark.parametrize('scale', [5e-324, 1e-4, 101.0, 1e308, 10 ** 400])
+def test_length_scale_beyond_its_range(scale):
+    """5e-324 made the wrench filter NaN and pseudo_wrench inf; 10**400 raised OverflowError."""
+    match = 'length_scale must be positive' if scale == 10 ** 400 else r'length_scale must be within \[0.001, 100\] m'
+    with pytest.raises(ValueError, match=match):
+        kin.KinestaticFilter(INSERTION, length_scale=scale)
+    with pytest.raises(ValueError, match=match):
+        kin.pseudo_wrench(np.zeros(6), scale)
+
+
 def test_extreme_finite_inputs_are_refused_naming_the_problem_or_handled_exactly():
     """Finite values near 1.8e308 overflowed inside: exp3 gave a NaN rotation, projector raised
     OverflowError (and took 1e-6 e_i for a degenerate metric), [d]x R became inf, and a wrench

@@ -107,6 +107,8 @@ def test_defaults_mirror_config_file():
     ('contact_solimp', (0.95, 0.99, 0.001, 7.0, 2.0), 'midpoint'),                   # was passed to MuJoCo
     ('contact_solimp', (0.95, 0.99, 0.001, 0.5, -5.0), 'power >= 1'),
     ('control_period', 10 ** 400, 'control_period must be finite'),                 # was OverflowError
+    pytest.param('physics_substeps', 10 ** 5000, 'physics_substeps must be an integer in .* got an integer of ~5001 digits',
+                 id='substeps-5001-digits'),
     ('tool_mass', 10 ** 400, 'tool_mass must be finite'),
     ('surface_friction', 'high', 'surface_friction must be a number'),
 ])

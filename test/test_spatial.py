@@ -72,7 +72,9 @@ def test_huge_quaternion_names_the_same_rotation():
 
 @pytest.mark.parametrize('value, message', [
     (float('nan'), 'x must be finite, got nan'), (float('-inf'), 'x must be finite, got -inf'),
-    (10 ** 400, 'x must be finite, got an integer of 401 digits'), (True, 'x must be a number, got True'),
+    (10 ** 400, 'x must be finite, got an integer of ~401 digits'), (True, 'x must be a number, got True'),
+    pytest.param(10 ** 5000, 'x must be finite, got an integer of ~5001 digits', id='int-5001-digits'),
+    ('x' * 100, "x must be a number, got '" + 'x' * 56 + '...'),
     ('1.0', "x must be a number, got '1.0'"), (None, 'x must be a number, got None')])
 def test_as_finite_scalar_refuses_naming_the_value(value, message):
     with pytest.raises(ValueError, match=re.escape(message)):

@@ -124,7 +124,9 @@ def test_constant_orientation_and_normalisation():
     ([0, 0, 0, 1, 0, 0], 5e-324, 0, r'too far apart for a segment of 4.94066e-324 s'),
     ([0, 0, 0, 1, 0, 0], 10 ** 400, 0, 'segment_duration must be a positive number'),
     ([0, 0, 0, 1, 0, 0], 1.0, 10 ** 400, 'cycles must be a non-negative integer'),
-    ([0, 0, 0, 1, 0, 0], 1e300, 10 ** 300, 'the duration overflows')])
+    ([0, 0, 0, 1, 0, 0], 1e300, 10 ** 300, 'the duration overflows'),
+    ([0, 0, 0, 1, 0, 0, 2, 0, 0], 1.0, 10 ** 308, 'cycles = an integer of ~309 digits .* the duration overflows'),
+    pytest.param([0, 0, 0, 1, 0, 0], 1.0, 10 ** 5000, 'got an integer of ~5001 digits', id='cycles-5001-digits')])
 def test_paths_that_overflow_are_refused(waypoints, duration, cycles, message):
     """Finite waypoints 2e308 apart sampled Inf and NaN goals (the node would publish them);
     ints beyond the float range raised OverflowError."""
