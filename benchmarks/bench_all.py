@@ -1030,7 +1030,7 @@ def summarize_py_spy(path, top=12):
 def zero_compute():
     """The computation of a period taken out, everything else of the nodes kept: LwrPhysics.step
     validates nothing and only counts the period (the state stands still, the sensors read as
-    before), HybridController.step returns a copy of its first torques on every later call.
+    before), HybridController.step returns its first torques (the same array) on every later call.
     Class attributes, so it holds for the nodes made inside (this process or a --role one)."""
     from lwr_hybrid_control.hybrid_controller import HybridController
     from lwr_sim.physics import LwrPhysics
@@ -1077,19 +1077,23 @@ class PacedPing:
             self.ping.send()
 
 
-def _paced_measurement(executor, monitor, seconds, warmup, ready, cpu_clock, pids=()):
+def _paced_measurement(executor, monitor, seconds, warmup, ready, cpu_clock, answers, pids=()):
     """Spin until ``ready``, warm up, record ``seconds``: deadline analysis + CPU % of one core
-    (``cpu_clock()``: CPU seconds by name; ``pids``: the other processes, for the others %)."""
+    (``cpu_clock()``: CPU seconds by name; ``answers()``: Float64MultiArray answers counted so
+    far, for answers_per_period; ``pids``: the other processes, for the others %)."""
     if not spin_for(executor, 30.0, ready):
         raise RuntimeError('paced ping-pong: the other side was not discovered within 30 s')
     spin_for(executor, warmup)
     cpu0, load0, meter = cpu_clock(), load_average(), CpuMeter(pids)
+    answers0 = answers()
     monitor.start()
     spin_for(executor, seconds, step=0.1)
     monitor.stop()
-    cpu = cpu_clock()
+    cpu, answered = cpu_clock(), answers() - answers0
     wall, stamp = monitor.samples()
     result = deadline_analysis(wall, stamp * 1e-9)
+    periods = result.get('periods_observed', 0) + result.get('unobserved_periods', 0)
+    result['answers_per_period'] = answered / periods if periods else None
     result.update({'cpu_percent': {k: 100.0 * (cpu[k] - cpu0[k]) / seconds
                                    if cpu[k] is not None and cpu0[k] is not None else None for k in cpu},
                    'cpu': meter.result(), 'domain_check': monitor.crosstalk(),
@@ -1115,8 +1119,7 @@ def floor_pingpong_inproc(seconds, warmup=3.0):
             result = _paced_measurement(
                 executor, monitor, seconds, warmup,
                 lambda: ping.ping.answers > 100 and monitor.last_stamp_ns is not None,
-                lambda: {'process': time.process_time()})
-            result['answers_per_period'] = None
+                lambda: {'process': time.process_time()}, lambda: ping.ping.answers)
             result['layout'] = 'paced ping, pong and the observer: one process, one EventsExecutor'
             return result
         finally:
@@ -1138,23 +1141,26 @@ def floor_pingpong_procs(seconds, warmup=3.0):
             observer = rclpy.create_node('bench_monitor', context=context)
             monitor = ClockMonitor(observer, int(seconds * 1.2 / PERIOD) + 10_000,
                                    topic='bench_joint_states')
+            from std_msgs.msg import Float64MultiArray
+            answers = [0]                   # the pong's answers, seen here: the exchange is alive
+            observer.create_subscription(Float64MultiArray, 'bench_torques',
+                                         lambda _msg: answers.__setitem__(0, answers[0] + 1), 1000)
             executor = events_executor(context)
             executor.add_node(observer)
             try:
                 ready0 = {}
 
                 def ready():
-                    # the pong answers once it is matched: wait for 1 s of stamps after both
-                    # publishers are seen
-                    if observer.count_publishers('bench_torques') == 0 or monitor.last_stamp_ns is None:
+                    # the pong answers once it is matched: wait for 1 s after the first answer
+                    # and the first state seen here
+                    if answers[0] == 0 or monitor.last_stamp_ns is None:
                         return False
                     ready0.setdefault('at', time.monotonic())
                     return time.monotonic() - ready0['at'] > 1.0
                 result.update(_paced_measurement(
                     executor, monitor, seconds, warmup, ready,
                     lambda: {name: _proc_cpu_seconds(p.pid) for name, p in procs.items()},
-                    [p.pid for p in procs.values()]))
-                result['answers_per_period'] = None
+                    lambda: answers[0], [p.pid for p in procs.values()]))
                 result['layout'] = 'paced ping and pong in their own processes, observer in a third'
                 return result
             finally:
