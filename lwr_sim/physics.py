@@ -80,6 +80,19 @@ _JOINT_RGBA = [0.35, 0.35, 0.38, 1.0]
 
 
 _FAR_BEYOND_REACH = 10.0     # m from the base: the LWR reaches ~1.2 m
+# Largest disturbance accepted (|force| N, |moment| Nm): a push or a collision with this 16 kg arm
+# stays far below (ten times what its joints can hold at the tool); 1e6 N or 1e5 Nm make the
+# integration diverge within ~30 periods, which stops the simulator for good.
+DISTURBANCE_RANGE = (1000.0, 100.0)
+
+
+def disturbance_beyond_range(wrench):
+    """The reason a finite disturbance ``[f; m]`` is too large (DISTURBANCE_RANGE), or ''."""
+    force, moment = math.hypot(*wrench[:3]), math.hypot(*wrench[3:])
+    if force <= DISTURBANCE_RANGE[0] and moment <= DISTURBANCE_RANGE[1]:
+        return ''
+    return (f'|force| {force:g} N, |moment| {moment:g} Nm: beyond {DISTURBANCE_RANGE[0]:g} N or '
+            f'{DISTURBANCE_RANGE[1]:g} Nm, no push on this arm is that large')
 
 
 def _rounded(values):
@@ -866,6 +879,9 @@ class LwrPhysics:
             d.xfrc_applied[self._flange_id] = 0.0
             return
         w = spatial.as_finite_vector(wrench, 6, 'disturbance wrench')
+        beyond = disturbance_beyond_range(w)
+        if beyond:                          # would make the integration diverge (a stopped physics)
+            raise ValueError(f'disturbance wrench {beyond}')
         if not np.any(w):
             self.set_disturbance(None)
             return

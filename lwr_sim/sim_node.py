@@ -63,7 +63,8 @@ from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
 from lwr_hybrid_control.throttle import Listened, ThrottledLog
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, wrench_values
 from lwr_sim.pacing import RealTimeSchedule
-from lwr_sim.physics import DISTURBANCE_POINTS, JOINT_NAMES, N_JOINTS, LwrPhysics, SimConfig
+from lwr_sim.physics import (DISTURBANCE_POINTS, JOINT_NAMES, N_JOINTS, LwrPhysics, SimConfig,
+                             disturbance_beyond_range)
 
 NODE_NAME = 'lwr_sim'
 BASE_FRAME = 'lwr_base_link'
@@ -86,10 +87,6 @@ _WARN_PERIOD = 1.0          # s, throttle of repeated warnings
 # grows far slower (an arm sagging under gravity with the motor torque held: 1.00002 per step).
 STABILITY_TIMESTEP_MARGIN = 1.15
 STABILITY_GROWTH_LIMIT = 1.01
-# Largest disturbance accepted (|force| N, |moment| Nm): a push or a collision with this 16 kg arm
-# stays far below (ten times what its joints can hold at the tool); 1e6 N or 1e5 Nm make the
-# integration diverge within ~30 periods, which stops the simulator for good.
-DISTURBANCE_RANGE = (1000.0, 100.0)
 # Where a plate and a tool's centre of mass can be: the plate within 10 m of the robot, turned by at
 # most a turn per axis; the centre of mass of the tool within 1 m of the wrist sensor (the URDF
 # tool's is 0.08 m below it). Beyond, a value is a mistake (1e300: the compensated F/T reading
@@ -427,19 +424,21 @@ class SimNode(Node):
             if not np.isfinite(w).all():
                 self.rejected_disturbances += 1
                 return self._reject('disturbance', 'NaN/Inf in the wrench')
-            force, moment = math.hypot(*w[:3]), math.hypot(*w[3:])
-            if force > DISTURBANCE_RANGE[0] or moment > DISTURBANCE_RANGE[1]:
+            beyond = disturbance_beyond_range(w)
+            if beyond:
                 self.rejected_disturbances += 1
-                return self._reject('disturbance', f'|force| {force:g} N, |moment| {moment:g} Nm: beyond '
-                                                   f'{DISTURBANCE_RANGE[0]:g} N or {DISTURBANCE_RANGE[1]:g} '
-                                                   'Nm, no push on this arm is that large')
+                return self._reject('disturbance', beyond)
             if not w.any():
                 self.physics.set_disturbance(None)
                 return None
-            if frame == BASE_FRAME:
-                self.physics.set_disturbance(w, point=self._disturbance_point)
-            else:
-                self.physics.set_disturbance(self._to_world_at_tcp(w, frame))
+            try:
+                if frame == BASE_FRAME:
+                    self.physics.set_disturbance(w, point=self._disturbance_point)
+                else:                   # about the TCP: the moment may grow past the range here
+                    self.physics.set_disturbance(self._to_world_at_tcp(w, frame))
+            except ValueError as error:
+                self.rejected_disturbances += 1
+                return self._reject('disturbance', str(error))
         except Exception as error:  # noqa: BLE001
             self._log.error(f'disturbance callback failed: {error!r}',
                             key='on_disturbance', period=_WARN_PERIOD)

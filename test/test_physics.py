@@ -132,6 +132,19 @@ def test_unreachable_poses_and_limits_are_reported_in_plain_numbers():
             LwrPhysics().reset([1e308] * 7)
 
 
+def test_a_disturbance_beyond_the_range_is_refused_by_the_core_too():
+    """The node refused it; LwrPhysics.set_disturbance accepted [1e308, 1e308, 0, ...] and the
+    next step stopped the physics ('simulation diverged')."""
+    p = LwrPhysics()
+    p.set_disturbance([0.0, 0.0, 5.0, 0.0, 0.0, 0.0])
+    for wrench in ([1e308, 1e308, 0, 0, 0, 0], [1000.5, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 101.0]):
+        with pytest.raises(ValueError, match='disturbance wrench .* beyond 1000 N or 100 Nm'):
+            p.set_disturbance(wrench)
+    np.testing.assert_array_equal(p.disturbance, [0.0, 0.0, 5.0, 0.0, 0.0, 0.0])      # the last good one
+    p.step(p.gravity_torques())
+    assert np.isfinite(p.q).all()
+
+
 def test_config_validation():
     with pytest.raises(ValueError, match='joint_stiffness'):
         SimConfig(joint_stiffness=[1e4] * 6)
