@@ -73,7 +73,7 @@ def _vector(value, length, name, minimum=None, strict=False):
 
 
 def _scalar(value, name, minimum=None, strict=False, maximum=None):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+    if not isinstance(value, (int, float, np.integer, np.floating)):     # bools: as_finite_scalar
         raise ValueError(f'{name} must be a number, got {value!r}')
     value = spatial.as_finite_scalar(value, name)
     if minimum is not None and (value <= minimum if strict else value < minimum):
