@@ -56,11 +56,14 @@ controller:
     # Fig. 5 runs drops from ~45 to ~39 Nm peak) at little cost in tracking.
     setpoint_velocity_time_constant: 0.01
     # Nullspace posture task of the redundant joint, projected with the dynamically consistent
-    # nullspace (I - J^T Jbar^T): stiffness [Nm/rad], damping [Nms/rad] and posture [rad]
-    # (7 values; empty = the posture at the first control step). Not in the paper (assumption).
+    # nullspace (I - J^T Jbar^T): stiffness [Nm/rad], damping [Nms/rad] and posture [rad]. Not in
+    # the paper (assumption). The posture is the one at the first control step while
+    # nullspace_posture_at_start is true, else nullspace_posture (7 joint angles; its default is
+    # the simulator's initial_joint_positions).
     nullspace_stiffness: 10.0
     nullspace_damping: 1.0
-    nullspace_posture: []
+    nullspace_posture_at_start: true
+    nullspace_posture: [0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0]
     # Joint-limit avoidance in the same nullspace task: a joint closer than joint_limit_margin [rad]
     # to a URDF limit is pushed back by joint_limit_gain [Nm/rad] x (margin - distance), zero at
     # the margin (no torque step on entering it), projected with the same dynamically consistent

@@ -12,8 +12,7 @@ import subprocess
 import sys
 import time
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 
 from lwr_hybrid_control import spinning
@@ -69,12 +68,12 @@ def open_viewer(physics, log=print, environ=None):
     return None
 
 
-def _spin_with_viewer(executor, viewer, context):
+def _spin_with_viewer(executor, viewer, running):
     """Spin the nodes and copy the simulator's state into the viewer at ~60 Hz. The physics is
     stepped only inside the executor's callbacks (this thread), so syncing between spin_once
     calls never races a step. A closed viewer window leaves the nodes running."""
     next_sync = 0.0
-    while context.ok():
+    while running():
         executor.spin_once(timeout_sec=0.005)
         now = time.monotonic()
         if viewer is not None and now >= next_sync:
@@ -89,41 +88,40 @@ def _spin_with_viewer(executor, viewer, context):
 
 
 def main(argv=None):
+    """Entry point ``ros2 run lwr_hybrid_control bringup``; returns the exit code (0 after Ctrl-C
+    / SIGTERM, 1 when a parameter is refused at start-up)."""
     parser = argparse.ArgumentParser(prog='bringup', description=__doc__.split('\n')[0])
     parser.add_argument('--no-trajectory', action='store_true', help='do not play the Table I path')
     parser.add_argument('--lockstep', action='store_true', help='simulator in lock-step instead of real time')
     parser.add_argument('--viewer', action='store_true',
                         help="open MuJoCo's passive viewer on the scene (needs a display)")
     args, ros_args = parser.parse_known_args(argv if argv is not None else sys.argv[1:])
-    rclpy.init(args=['bringup'] + ros_args)
-    sim_time = [Parameter('use_sim_time', value=True)]
-    nodes = [SimNode(parameter_overrides=[Parameter('lockstep', value=args.lockstep)]),
-             ControllerNode(parameter_overrides=sim_time)]
-    if not args.no_trajectory:
-        nodes.append(TrajectoryNode(parameter_overrides=sim_time))
-    executor = spinning.make_executor('events')
-    for node in nodes:
-        executor.add_node(node)
-    logger = nodes[0].get_logger()
-    viewer = open_viewer(nodes[0].physics, log=logger.warning) if args.viewer else None
-    logger.info('bring-up running: ' + ', '.join(node.get_name() for node in nodes)
-                + (' (with viewer)' if viewer is not None else ''))
-    try:
+    viewers = []
+
+    def make_nodes():
+        sim_time = [Parameter('use_sim_time', value=True)]
+        nodes = [SimNode(parameter_overrides=[Parameter('lockstep', value=args.lockstep)]),
+                 ControllerNode(parameter_overrides=sim_time)]
+        if not args.no_trajectory:
+            nodes.append(TrajectoryNode(parameter_overrides=sim_time))
+        logger = nodes[0].get_logger()
         if args.viewer:
-            viewer = _spin_with_viewer(executor, viewer, nodes[0].context)
-        else:
-            spinning.spin(executor, nodes[0].context)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+            viewers.append(open_viewer(nodes[0].physics, log=logger.warning))
+        logger.info('bring-up running: ' + ', '.join(node.get_name() for node in nodes)
+                    + (' (with viewer)' if viewers and viewers[0] is not None else ''))
+        return nodes
+
+    def loop(executor, running):
+        if not args.viewer:
+            return spinning.spin_until(executor, running)
+        viewers[0] = _spin_with_viewer(executor, viewers[0], running)
+
+    try:
+        return spinning.run(make_nodes, args=['bringup'] + ros_args, loop=loop, name='bringup',
+                            startup_errors=(ValueError, KeyError, FileNotFoundError, ParameterException))
     finally:
-        if viewer is not None:
-            viewer.close()
-        for node in nodes:
-            executor.remove_node(node)
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+        if viewers and viewers[0] is not None:
+            viewers[0].close()
 
 
 if __name__ == '__main__':

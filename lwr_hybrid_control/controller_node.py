@@ -21,11 +21,10 @@ import sys
 
 import numpy as np
 import pinocchio as pin
-import rclpy
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
-from rclpy.executors import ExternalShutdownException
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -34,9 +33,10 @@ from std_msgs.msg import Float64MultiArray
 
 from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
-from lwr_hybrid_control.throttle import Listened, ThrottledLog
+from lwr_hybrid_control.throttle import Episode, Listened, ThrottledLog
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, pose_values, wrench_values
 from lwr_hybrid_control.hybrid_controller import ControllerConfig, HybridController
+from lwr_hybrid_control.joint_elasticity import joint_stiffness_problem
 from lwr_hybrid_control.kinestatic import LENGTH_SCALE_RANGE
 from lwr_hybrid_control.robot import TCP_FRAME, RobotModel
 
@@ -70,6 +70,10 @@ MAX_FORCE_KI = 50.0                        # 1/s
 # that leaves a larger gain (e.g. 1 Nm/rad) makes q_bar diverge and every torque non-finite.
 MAX_CONTRACTION_GAIN = 0.5
 COMPLIANT_FRAME = 'compliant_frame'
+# Before the first F/T sample the force loop is frozen too: not worth a warning during the start
+# (the sensor's first sample follows the first joint state); after this long (s) it is. Once data
+# has come, any gap beyond ft_timeout is reported when it begins and when it ends.
+FT_START_GRACE = 0.5
 _GOAL_FRAMES = {BASE_FRAME: 'base', COMPLIANT_FRAME: 'compliant'}
 
 # name -> (ParameterType, description, floating point range or None)
@@ -91,7 +95,11 @@ _PARAMETERS = {
     'nullspace_stiffness': (ParameterType.PARAMETER_DOUBLE, 'nullspace posture stiffness, Nm/rad', (0.0, 1000.0)),
     'nullspace_damping': (ParameterType.PARAMETER_DOUBLE, 'nullspace damping, Nms/rad', (0.0, 100.0)),
     'nullspace_posture': (ParameterType.PARAMETER_DOUBLE_ARRAY,
-                          'nullspace posture, 7 joint angles in rad; empty = the posture at start', None),
+                          'nullspace posture, 7 joint angles in rad, used while nullspace_posture_at_start is '
+                          'false', None),
+    'nullspace_posture_at_start': (ParameterType.PARAMETER_BOOL,
+                                   'true: the nullspace posture is the posture at the first control step; '
+                                   'false: nullspace_posture', None),
     'joint_limit_margin': (ParameterType.PARAMETER_DOUBLE,
                            'joints closer than this to a URDF limit are pushed back in the nullspace, rad',
                            (0.0, 1.0)),
@@ -121,7 +129,8 @@ _PARAMETERS = {
     'force_application_point': (ParameterType.PARAMETER_STRING,
                                 "where the force law's wrench acts: 'tcp' or 'compliant_origin'", None),
     'joint_stiffness': (ParameterType.PARAMETER_DOUBLE_ARRAY,
-                        "joint stiffness K used for q_bar (Sec. II-B), 7 values, Nm/rad; must match the robot's",
+                        "joint stiffness K used for q_bar (Sec. II-B), 7 values in [1e3, 1e5] Nm/rad; "
+                        "must match the robot's",
                         None),
 }
 
@@ -162,6 +171,10 @@ class ControllerNode(Node):
     def __init__(self, **node_kwargs):
         super().__init__('controller', **node_kwargs)
         self._log = ThrottledLog(self)      # throttled reports, cheap when dropped
+        # a frozen force loop: reported once when it begins, once when it ends
+        self._ft_frozen = Episode(self)
+        self._ft_seen = False           # an F/T sample was accepted since the start
+        self._first_state_time = None   # s, the first joint state's time (while no F/T came)
         coerce_overrides(self, _DECLARED_TYPES)      # -p stiffness:="[1500, ...]" means doubles
         defaults = resources.load_node_parameters('controller.yaml', 'controller')
         for name in _PARAMETERS:
@@ -290,7 +303,9 @@ class ControllerNode(Node):
             if np.any(np.abs(frame[3:]) > 2.0 * math.pi):
                 raise ValueError(f'compliant_frame angles must be within +-2 pi rad, got {frame[3:].tolist()}')
         stiffness = finite('joint_stiffness', 7)
-        if stiffness is not None and np.all(stiffness > 0.0):
+        if stiffness is not None and np.all(stiffness > 0.0):        # (<= 0: the core says so)
+            if joint_stiffness_problem(stiffness):
+                raise ValueError(joint_stiffness_problem(stiffness))   # the simulator's range too
             dg_dq = pin.computeGeneralizedGravityDerivatives(self._robot.model, self._gravity_data,
                                                              np.array(self._core.q_bar, dtype=float))
             with np.errstate(over='ignore', invalid='ignore'):
@@ -320,6 +335,7 @@ class ControllerNode(Node):
         # and immune to a sensor driver stamping on another clock); the node clock before that
         received = self._state_time if self._state_time is not None else self._now()
         self._core.set_measured_wrench(np.array(wrench), received)
+        self._ft_seen = True
 
     def _goal_frame(self, msg, kind):
         if not msg.header.frame_id:     # an empty message: a goal at the base origin / no force
@@ -431,10 +447,20 @@ class ControllerNode(Node):
         tau = self._core.step(theta, theta_dot, time)
         self._torque_msg.data = tau.tolist()
         self._torque_pub.publish(self._torque_msg)
-        if self._core.ft_stale:
-            self._log.warning('no F/T data within ft_timeout: force loop frozen',
-                              key='ft stale', period=2.0)
+        if self._core.ft_stale or self._ft_frozen.active:
+            if self._first_state_time is None:
+                self._first_state_time = time
+            frozen = self._core.ft_stale and (self._ft_seen or time - self._first_state_time > FT_START_GRACE)
+            self._ft_frozen.update(frozen, time, self._ft_frozen_text, self._ft_resumed_text)
         self._publish_inspection(stamp)
+
+    def _ft_frozen_text(self):
+        return (f'no F/T data on ft_sensor/wrench for more than ft_timeout '
+                f'({self._core.config.ft_timeout:g} s): force loop frozen (its output held) until it comes')
+
+    @staticmethod
+    def _ft_resumed_text(duration):
+        return f'F/T data again on ft_sensor/wrench: force loop resumed after {duration:.2f} s frozen'
 
     # --- outputs ----------------------------------------------------------------------------
     def _publish_inspection(self, stamp):
@@ -450,32 +476,19 @@ class ControllerNode(Node):
 
 
 def main(args=None):
+    """Entry point ``ros2 run lwr_hybrid_control controller``; returns the exit code (0 after
+    Ctrl-C / SIGTERM, 1 when a parameter is refused at start-up)."""
     import argparse
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog='controller', description='unified impedance and hybrid '
                                      'force-position controller node')
     parser.add_argument('--executor', choices=spinning.EXECUTORS, default='events',
                         help='rclpy executor (default: events)')
-    rclpy.init(args=args)
-    options = parser.parse_args(remove_ros_args(args if args is not None else sys.argv)[1:])
-    node = ControllerNode()
-    executor = spinning.make_executor(options.executor)
-    executor.add_node(node)
-    try:
-        spinning.spin(executor, node.context)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        if rclpy.ok():
-            raise
-        # Ctrl-C inside rclpy's message take surfaces as a RuntimeError once the context is down
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    argv = args if args is not None else sys.argv
+    options = parser.parse_args(remove_ros_args(argv)[1:])
+    return spinning.run(ControllerNode, args=argv, executor=options.executor, name='controller',
+                        startup_errors=(ValueError, KeyError, FileNotFoundError, ParameterException))
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -34,6 +34,7 @@ from . import resources, spatial
 from .force import ForceController
 from .impedance import (cartesian_inertia, damping_design, impedance_torque, joint_limit_torque,
                         nullspace_torque, pose_error)
+from .joint_elasticity import joint_stiffness_problem
 from .kinestatic import LENGTH_SCALE_RANGE, KinestaticFilter, validate_selection_vector
 
 #: dt used for rate limits and integration is clamped to this (a stalled loop must not jump), s.
@@ -107,6 +108,7 @@ class ControllerConfig:
     nullspace_stiffness: float = _from_yaml('nullspace_stiffness')
     nullspace_damping: float = _from_yaml('nullspace_damping')
     nullspace_posture: list = _from_yaml('nullspace_posture')
+    nullspace_posture_at_start: bool = _from_yaml('nullspace_posture_at_start')
     joint_limit_margin: float = _from_yaml('joint_limit_margin')
     joint_limit_gain: float = _from_yaml('joint_limit_gain')
     track_setpoint_velocity: bool = _from_yaml('track_setpoint_velocity')
@@ -163,6 +165,13 @@ class ControllerConfig:
                                  f'beyond {POSITION_LIMIT:g} m')
             return frame
 
+        def joint_stiffness(value):
+            vector = _vector(value, 7, 'joint_stiffness', 0.0, strict=True)
+            problem = joint_stiffness_problem(vector)
+            if problem:
+                raise ValueError(problem)
+            return vector
+
         def application_point(value):
             if value not in ('tcp', 'compliant_origin'):
                 raise ValueError(f"force_application_point must be 'tcp' or 'compliant_origin', got {value!r}")
@@ -180,6 +189,8 @@ class ControllerConfig:
             'nullspace_stiffness': check('nullspace_stiffness', lambda v: _scalar(v, 'nullspace_stiffness', 0.0)),
             'nullspace_damping': check('nullspace_damping', lambda v: _scalar(v, 'nullspace_damping', 0.0)),
             'nullspace_posture': check('nullspace_posture', posture),
+            'nullspace_posture_at_start': check('nullspace_posture_at_start',
+                                                lambda v: _flag(v, 'nullspace_posture_at_start')),
             'joint_limit_margin': check('joint_limit_margin',
                                         lambda v: _scalar(v, 'joint_limit_margin', 0.0, maximum=1.0)),
             'joint_limit_gain': check('joint_limit_gain',
@@ -197,8 +208,7 @@ class ControllerConfig:
             'max_angular_speed': check('max_angular_speed', lambda v: _scalar(v, 'max_angular_speed', 0.0, True)),
             'max_wrench_rate': check('max_wrench_rate', lambda v: _scalar(v, 'max_wrench_rate', 0.0, True)),
             'ft_timeout': check('ft_timeout', lambda v: _scalar(v, 'ft_timeout', 0.0, True)),
-            'joint_stiffness': check('joint_stiffness',
-                                     lambda v: _vector(v, 7, 'joint_stiffness', 0.0, strict=True)),
+            'joint_stiffness': check('joint_stiffness', joint_stiffness),
             'force_fade_time': check('force_fade_time', lambda v: _scalar(v, 'force_fade_time', 0.0)),
             'tool_weight_compensation': check('tool_weight_compensation',
                                               lambda v: _flag(v, 'tool_weight_compensation')),
@@ -368,10 +378,15 @@ class HybridController:
             self._start_twist_blend(config.force_fade_time)
         self._track_velocity = config.track_setpoint_velocity
         self._twist_time_constant = config.setpoint_velocity_time_constant
-        if config.nullspace_posture:
-            self._posture = np.array(config.nullspace_posture)
-        elif 'nullspace_posture' in changed or not hasattr(self, '_posture'):
-            self._posture = None if self._q_bar is None else self._q_bar.copy()   # the posture now
+        # the posture in use: nullspace_posture, or (at start, or given empty) the posture at the
+        # first step; a change of the unused one moves nothing
+        posture_setting = () if config.nullspace_posture_at_start else config.nullspace_posture
+        if posture_setting != getattr(self, '_posture_setting', None):
+            self._posture_setting = posture_setting
+            if posture_setting:
+                self._posture = np.array(posture_setting)
+            else:
+                self._posture = None if self._q_bar is None else self._q_bar.copy()   # the posture now
         self._v_max, self._w_max = config.max_linear_speed, config.max_angular_speed
         self._wrench_rate = config.max_wrench_rate
         self._mask = np.array(config.selection_vector, dtype=bool)

@@ -1,5 +1,6 @@
 """Things the 1 kHz loop does less often than every period: throttled logging that is cheap when
-it throttles, and the check whether an optional topic has a listener.
+it throttles, a condition reported when it begins and when it ends (:class:`Episode`), and the
+check whether an optional topic has a listener.
 
 rclpy's ``logger.warning(..., throttle_duration_sec=T)`` identifies its caller on every call, the
 dropped ones too: a frame walk, ``inspect.getframeinfo`` and a file-system ``realpath`` per call,
@@ -42,6 +43,9 @@ class ThrottledLog:
         getattr(self._node.get_logger(), level)(message)
         return True
 
+    def debug(self, message, key, period=None):
+        return self.log('debug', message, key, period)
+
     def info(self, message, key, period=None):
         return self.log('info', message, key, period)
 
@@ -68,3 +72,42 @@ class Listened:
             self._countdown = self._every
             self._listened = self._publisher.get_subscription_count() > 0
         return self._listened
+
+
+class Episode:
+    """A condition a user must act on, reported twice: once when it begins (a warning, after it
+    has held for ``after`` s) and once when it ends (info, with how long it lasted). In between,
+    and for episodes shorter than ``after``, nothing reaches the log above debug: the details of
+    each occurrence belong at debug level (``ThrottledLog.debug``).
+
+    ``update`` is one comparison when nothing changes (the 1 kHz loop calls it every period); the
+    messages are built only when reported. ``now`` is any monotonic time in seconds (the caller's
+    time base: wall or simulated)."""
+
+    def __init__(self, node, after=0.0):
+        self._node = node
+        self.after = float(after)
+        self.active = False         # reported as begun, not yet as ended
+        self.count = 0              # episodes reported so far
+        self._since = None          # the condition holds since (s), None while it does not
+
+    def update(self, condition, now, begin, end):
+        """``condition`` holding at ``now``; ``begin()`` -> the warning text, ``end(duration)`` ->
+        the info text. True when something was reported."""
+        if condition:
+            if self.active:
+                return False
+            if self._since is None:
+                self._since = now
+            if now - self._since < self.after:
+                return False
+            self.active = True
+            self.count += 1
+            self._node.get_logger().warning(begin())
+            return True
+        started, self._since = self._since, None
+        if not self.active:
+            return False
+        self.active = False
+        self._node.get_logger().info(end(now - started))
+        return True

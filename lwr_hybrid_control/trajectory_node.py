@@ -21,19 +21,17 @@ together, with ``set_parameters_atomically``.
 """
 import math
 import sys
+import time
 
-import rclpy
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
-from rclpy.logging import get_logger
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
 from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.trajectory import CyclicTrajectory
-from lwr_hybrid_control.throttle import ThrottledLog
+from lwr_hybrid_control.throttle import Episode
 
 _DOUBLE = ParameterType.PARAMETER_DOUBLE
 # name -> (type, description, range)
@@ -56,7 +54,6 @@ _PARAMETERS = {
                     FloatingPointRange(from_value=0.0, to_value=3600.0)),
 }
 _PATH_PARAMETERS = ('waypoints', 'segment_duration', 'cycles', 'orientation', 'start_delay')
-_LOG_PERIOD = 10.0  # s, throttling of the progress log
 
 
 def _descriptor(name):
@@ -92,7 +89,6 @@ class TrajectoryNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('trajectory', **kwargs)
-        self._log = ThrottledLog(self)      # throttled reports, cheap when dropped
         defaults = resources.load_node_parameters('trajectory.yaml', 'trajectory')
         for name in _PARAMETERS:
             self.declare_parameter(name, defaults[name], _descriptor(name))
@@ -100,6 +96,9 @@ class TrajectoryNode(Node):
             _check_settings(self._values())
         self._start = None  # rclpy Time of path time zero, set on the first valid tick
         self._done_logged = False
+        self._segment = None    # the segment last reported (debug)
+        # the clock not coming (use_sim_time without a simulator): once after 2 s, and when it comes
+        self._clock_wait = Episode(self, after=2.0)
         self._publisher = self.create_publisher(PoseStamped, 'goal_pose', 10)
         self._timer = self.create_timer(1.0 / self._rate, self._on_timer)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -160,6 +159,7 @@ class TrajectoryNode(Node):
             self._trajectory, self._start_delay = trajectory, start_delay
             self._start = None
             self._done_logged = False
+            self._segment = None
             self.get_logger().info(f'{", ".join(sorted(names))} changed: path rebuilt, restarting '
                                    f'from the first waypoint')
 
@@ -167,9 +167,14 @@ class TrajectoryNode(Node):
 
     def _on_timer(self):
         now = self.get_clock().now()
-        if now.nanoseconds == 0:
-            self._log.info('waiting for the clock (ROS time is zero)', key='no clock',
-                           period=_LOG_PERIOD)
+        waiting = now.nanoseconds == 0
+        if waiting or self._clock_wait.active:
+            self._clock_wait.update(
+                waiting, time.monotonic(),
+                lambda: ('waiting for the clock: ROS time is zero (use_sim_time is true and nothing '
+                         'publishes /clock yet: start the simulator); no goal_pose until it comes'),
+                lambda duration: f'clock received after {duration:.1f} s: playing the path')
+        if waiting:
             return
         if self._start is None:
             self._start = now
@@ -177,6 +182,7 @@ class TrajectoryNode(Node):
             self.get_logger().warning('clock jumped back before the start: restarting the path')
             self._start = now
             self._done_logged = False
+            self._segment = None
         t = self.path_time(now)
         position, quaternion, _ = self._trajectory.sample(t)
         msg = PoseStamped()
@@ -194,39 +200,17 @@ class TrajectoryNode(Node):
                                        f'{position.tolist()}')
         elif t >= 0.0:
             segment = int(t // self._trajectory.segment_duration)
-            start, end = self._trajectory.segment_waypoints(segment)
-            self._log.info(f't = {t:.1f} s, segment {segment}: waypoint {start} -> {end}',
-                           key='progress', period=_LOG_PERIOD)
+            if segment != self._segment:        # progress: debug level, once per segment
+                self._segment = segment
+                start, end = self._trajectory.segment_waypoints(segment)
+                self.get_logger().debug(f't = {t:.1f} s, segment {segment}: waypoint {start} -> {end}')
 
 
 def main(args=None):
-    """Entry point ``ros2 run lwr_hybrid_control trajectory``; returns the exit code."""
-    rclpy.init(args=args)
-    node = None
-    executor = None
-    code = 0
-    try:
-        node = TrajectoryNode()
-        executor = spinning.make_executor('events')
-        executor.add_node(node)
-        spinning.spin(executor, node.context)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        if rclpy.ok():
-            raise
-        # Ctrl-C inside rclpy's message take surfaces as a RuntimeError once the context is down
-        pass
-    except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as error:
-        get_logger('trajectory').fatal(f'invalid parameters: {error}')
-        code = 1
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """Entry point ``ros2 run lwr_hybrid_control trajectory``; returns the exit code (0 after
+    Ctrl-C / SIGTERM, 1 when a parameter is refused at start-up)."""
+    return spinning.run(TrajectoryNode, args=args if args is not None else sys.argv, name='trajectory',
+                        startup_errors=(ValueError, KeyError, FileNotFoundError, ParameterException))
 
 
 if __name__ == '__main__':

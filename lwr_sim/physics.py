@@ -55,6 +55,7 @@ import mujoco
 import numpy as np
 
 from lwr_hybrid_control import resources, spatial
+from lwr_hybrid_control.joint_elasticity import joint_stiffness_problem
 
 N_JOINTS = 7
 JOINT_NAMES = tuple(f'lwr_joint_{i}' for i in range(1, N_JOINTS + 1))
@@ -164,6 +165,8 @@ class SimConfig:
                                  ('brake_damping', True)):
             vector = _vec(getattr(self, name), N_JOINTS, name)
             _positive(vector, name, allow_zero)
+            if name == 'joint_stiffness' and joint_stiffness_problem(vector):
+                raise ValueError(joint_stiffness_problem(vector))
             put(name, vector)
         for name in ('brake_torque_factor', 'tool_mass', 'tool_compensation_mass',
                      'surface_friction'):

@@ -45,13 +45,11 @@ import time
 
 import mujoco
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -60,7 +58,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
-from lwr_hybrid_control.throttle import Listened, ThrottledLog
+from lwr_hybrid_control.throttle import Episode, Listened, ThrottledLog
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, wrench_values
 from lwr_sim.pacing import RealTimeSchedule
 from lwr_sim.physics import (DISTURBANCE_POINTS, JOINT_NAMES, N_JOINTS, LwrPhysics, SimConfig,
@@ -78,6 +76,9 @@ _DISTURBANCE_FRAMES = (BASE_FRAME, TCP_FRAME, SENSOR_FRAME)
 # machine.
 _MAX_CATCH_UP = 1
 _WARN_PERIOD = 1.0          # s, throttle of repeated warnings
+# real time: an achieved rate below this fraction of the requested one for two rate reports (2 s)
+# is reported once (and again when it is back); a period skipped now and then is not (debug)
+RATE_SHORTFALL = 0.9
 # A live change of joint_stiffness, joint_damping or tool_mass is refused if it would make the
 # explicit RK4 integration unstable (the joint-7 mode with the light tool reaches RK4's limit at
 # K_7 ~ 26600 Nm/rad, D_7 ~ 3 Nms/rad; beyond, the state turns non-finite within a few periods and
@@ -108,7 +109,8 @@ _PARAMETERS = {
                             'brakes', (1e-3, 60.0), True),
     'republish_period': (_D, 'lock-step: re-publish the state while waiting, s wall time '
                              '(read at start-up)', (1e-3, 60.0), False),
-    'joint_stiffness': (_DA, 'joint stiffness K (Eq. 3), 7 values, Nm/rad', None, True),
+    'joint_stiffness': (_DA, 'joint stiffness K (Eq. 3), 7 values in [1e3, 1e5] Nm/rad (an LWR4 joint); '
+                        'the controller must be given the same', None, True),
     'joint_damping': (_DA, 'joint damping D (Eq. 3), 7 values, Nms/rad', None, True),
     'rotor_inertia': (_DA, 'reflected rotor inertia B (Eq. 2), 7 values, kg m^2 (read at start-up)',
                       None, False),
@@ -171,6 +173,7 @@ class SimNode(Node):
     def __init__(self, node_name=NODE_NAME, *, parameter_overrides=None, **kwargs):
         super().__init__(node_name, parameter_overrides=parameter_overrides, **kwargs)
         self._log = ThrottledLog(self)      # throttled reports, cheap when dropped
+        self._shortfall = Episode(self, after=0.5)   # rate reports at 1 Hz: two in a row
         coerce_overrides(self, _DECLARED_TYPES)
         defaults = resources.load_node_parameters('sim.yaml', NODE_NAME)
         missing = sorted(set(_PARAMETERS) - set(defaults))
@@ -334,11 +337,10 @@ class SimNode(Node):
         try:
             now = time.monotonic()
             behind, skipped = self._schedule.tick(now, self.physics.steps)
-            if skipped:
-                self._log.warning(
+            if skipped:     # single skips are normal load; a lasting shortfall: _report_rate
+                self._log.debug(
                     f'real time: {skipped + behind} control periods behind the wall clock; '
-                    f'skipping {skipped} (achieved rate below the requested one)',
-                    key='skip ahead', period=_WARN_PERIOD)
+                    f'skipping {skipped}', key='skip ahead', period=_WARN_PERIOD)
             for _ in range(behind):
                 self._check_command_timeout(now)
                 if not self._advance():
@@ -369,12 +371,29 @@ class SimNode(Node):
             steps = self.physics.steps
             if now > self._rtf_wall and steps >= self._rtf_steps:
                 sim = (steps - self._rtf_steps) * self.physics.config.control_period
-                self._msg_rtf.data = sim / (now - self._rtf_wall)
+                factor = sim / (now - self._rtf_wall)
+                self._msg_rtf.data = factor
                 self._pub_rtf.publish(self._msg_rtf)
+                if not self.lockstep:
+                    self._report_shortfall(factor / self._requested_rate(), now)
             self._rtf_wall, self._rtf_steps = now, steps
         except Exception as error:  # noqa: BLE001
             self._log.error(f'rate report failed: {error!r}',
                             key='report_rate', period=_WARN_PERIOD)
+
+    def _requested_rate(self):
+        return float(self.get_parameter('real_time_factor').value)
+
+    def _report_shortfall(self, achieved, now):
+        """Warn once when the achieved rate stays below RATE_SHORTFALL of the requested one (two
+        reports in a row), say when it is back; single skipped periods are at debug level."""
+        self._shortfall.update(
+            achieved < RATE_SHORTFALL, now,
+            lambda: (f'real time: the simulation runs at {achieved:.2f} of the requested rate '
+                     f'(real_time_factor {self._requested_rate():g}): this machine cannot keep up, '
+                     f'control periods are skipped; ~/real_time_factor tells the rate'),
+            lambda duration: (f'real time: back at {achieved:.2f} of the requested rate after '
+                              f'{duration:.0f} s'))
 
     # ------------------------------------------------------------------ subscriptions
     def _reject(self, what, reason):
@@ -583,6 +602,10 @@ class SimNode(Node):
             if names & {'joint_stiffness', 'joint_damping'}:
                 p.set_joint_elasticity(list(self.get_parameter('joint_stiffness').value),
                                        list(self.get_parameter('joint_damping').value))
+                if 'joint_stiffness' in names:
+                    self.get_logger().warning(
+                        f'joint_stiffness is now {p.joint_stiffness.tolist()} Nm/rad: a controller that '
+                        f'computes q_bar from it (Sec. II-B) must be given the same joint_stiffness')
             if 'command_timeout' in names:
                 self._command_timeout = float(self.get_parameter('command_timeout').value)
             if 'disturbance_point' in names:
@@ -606,33 +629,19 @@ def make_node(context=None, **overrides):
 
 
 def main(args=None):
+    """Entry point ``ros2 run lwr_hybrid_control sim``; returns the exit code (0 after Ctrl-C /
+    SIGTERM, 1 when a parameter is refused at start-up)."""
     import argparse
+    import sys
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog='sim', description='LWR4 MuJoCo simulator node')
     parser.add_argument('--executor', choices=spinning.EXECUTORS, default='events',
                         help='rclpy executor (default: events)')
-    rclpy.init(args=args)
-    options = parser.parse_args(remove_ros_args(args)[1:] if args else
-                                remove_ros_args(__import__('sys').argv)[1:])
-    node = None
-    executor = None
-    try:
-        node = SimNode()
-        executor = spinning.make_executor(options.executor)
-        executor.add_node(node)
-        spinning.spin(executor, node.context)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, KeyError, FileNotFoundError, ParameterException) as error:
-        print(f'lwr_sim: cannot start: {error}', file=__import__('sys').stderr)
-        raise SystemExit(1) from None
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    argv = args if args is not None else sys.argv
+    options = parser.parse_args(remove_ros_args(argv)[1:])
+    return spinning.run(SimNode, args=argv, executor=options.executor, name='lwr_sim',
+                        startup_errors=(ValueError, KeyError, FileNotFoundError, ParameterException))
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

@@ -409,8 +409,9 @@ def _controller_cases():
         (_p('joint_stiffness', [1e4] * 6), ['joint_stiffness', '7 values']),
         (_p('joint_stiffness', [0.0] * 7), ['joint_stiffness', '> 0']),
         (_p('joint_stiffness', [NAN] * 7), ['joint_stiffness', 'NaN']),
-        (_p('joint_stiffness', [1e-300] * 7), ['joint_stiffness', 'contraction']),
-        (_p('joint_stiffness', [1.0] * 7), ['joint_stiffness', 'contraction']),
+        (_p('joint_stiffness', [1e-300] * 7), ['joint_stiffness', 'outside [1000, 100000] Nm/rad']),
+        (_p('joint_stiffness', [10.0] * 7), ['joint_stiffness', 'outside [1000, 100000] Nm/rad']),
+        (_p('joint_stiffness', [2e5] * 7), ['joint_stiffness', 'outside [1000, 100000] Nm/rad']),
     ]
     for name in ('force_kp', 'force_ki', 'integral_limit'):
         cases += [(_p(name, [1.0] * 5), [name, '6 values']),
@@ -435,7 +436,8 @@ def _sim_cases():
         (_p('joint_stiffness', [1e4] * 6), ['joint_stiffness', '7']),
         (_p('joint_stiffness', [1e4] * 6 + [0.0]), ['joint_stiffness', '> 0']),
         (_p('joint_stiffness', [1e4] * 6 + [NAN]), ['joint_stiffness']),
-        (_p('joint_stiffness', [HUGE] * 7), ['unstable']),
+        (_p('joint_stiffness', [HUGE] * 7), ['joint_stiffness', 'outside [1000, 100000] Nm/rad']),
+        (_p('joint_stiffness', [10.0] * 7), ['joint_stiffness', 'outside [1000, 100000] Nm/rad']),
         (_p('joint_stiffness', [15000.0, 15000.0, 10000.0, 10000.0, 10000.0, 5000.0, 1e5]), ['unstable']),
         (_p('joint_stiffness', 'stiff'), [_WRONG_TYPE]),
         (_p('joint_damping', [1.0] * 8), ['joint_damping', '7']),

@@ -18,6 +18,7 @@ relay forwards each message before the simulator can publish the next state, so 
 as without it (checked: contact settles at the same 10 N).
 """
 import functools
+import re
 import time as wall
 
 import numpy as np
@@ -205,6 +206,12 @@ def test_ft_dropout_in_contact_freezes_the_force_loop_and_resumes_without_a_jump
         gates['ft'].closed = False                              # data returns
         _run(system, t_resume + 0.05)
         assert not core.ft_stale
+        # reported once when it began and once when it ended, nothing at the start
+        frozen = [text for text in spy.texts() if 'force loop frozen' in text]
+        resumed = [text for text in spy.texts('info') if 'force loop resumed' in text]
+        assert len(frozen) == 1 and len(resumed) == 1, (frozen, resumed)
+        frozen_for = float(re.search(r'after ([0-9.]+) s', resumed[0]).group(1))
+        assert frozen_for == pytest.approx(0.3 - FT_TIMEOUT, abs=0.01)   # stale from t_drop + timeout
         tau = _torques(system)
         step_at_resume = _max_step(tau[n_resume - 1:])
         # a force law that simply resumed would step by K_p x (-10 N) along z at once

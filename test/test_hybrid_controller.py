@@ -120,7 +120,7 @@ def test_force_about_the_compliant_origin_option(robot):
 def test_nullspace_posture_task_exerts_no_cartesian_force(robot):
     """Posture away from the nullspace posture: a joint torque, but J̄ᵀ (τ − g) = 0 at the TCP."""
     controller = make(robot, nullspace_posture=list(START + [0.3, 0, 0.3, 0, -0.2, 0, 0.1]),
-                      nullspace_stiffness=10.0, nullspace_damping=0.0)
+                      nullspace_posture_at_start=False, nullspace_stiffness=10.0, nullspace_damping=0.0)
     taus, _ = run(controller, equilibrium(robot), 3)
     robot.update(controller.q_bar)
     tau_ns = taus[-1] - robot.g

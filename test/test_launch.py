@@ -1,5 +1,6 @@
 """launch/lwr_hybrid_control.launch.py: three nodes (sim, controller, trajectory) with their
-parameter files.
+parameter files, and the launch arguments a user expects (namespace, use_sim_time, lockstep,
+trajectory, params_file, <node>_params_file, log_level), each with a default and a description.
 
 ``launch``/``launch_ros`` come with a ROS 2 install, not from PyPI: the test against the real
 classes is skipped where ``launch_ros`` is not importable. A second test runs the file against
@@ -16,6 +17,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 LAUNCH_FILE = ROOT / 'launch' / 'lwr_hybrid_control.launch.py'
+ARGUMENTS = {'namespace', 'use_sim_time', 'lockstep', 'trajectory', 'params_file', 'sim_params_file',
+             'controller_params_file', 'trajectory_params_file', 'log_level'}
 EXPECTED = {  # executable -> (node name, parameter file, use_sim_time)
     'sim': ('lwr_sim', 'sim.yaml', False),
     'controller': ('controller', 'controller.yaml', True),
@@ -68,78 +71,121 @@ def _share_directory(package):
         return str(ROOT)
 
 
-def test_launch_file_with_launch_ros(monkeypatch):
+def test_launch_arguments_with_launch_ros(monkeypatch):
+    """What ``ros2 launch ... --show-args`` lists: every argument, with a description."""
     pytest.importorskip('launch')
-    launch_ros = pytest.importorskip('launch_ros')
+    pytest.importorskip('launch_ros')
     from launch import LaunchDescription
-    from launch_ros.actions import Node
 
     module = _load()
     monkeypatch.setattr(module, 'get_package_share_directory', _share_directory)
     description = module.generate_launch_description()
     assert isinstance(description, LaunchDescription)
-    nodes = [entity for entity in description.entities if isinstance(entity, Node)]
-    assert len(nodes) == 3 == len(description.entities)
-    by_executable = {node.node_executable: node for node in nodes}
-    assert set(by_executable) == set(EXPECTED)
-    for executable, (name, parameter_file, sim_time) in EXPECTED.items():
-        node = by_executable[executable]
-        assert node.node_package == 'lwr_hybrid_control'
-        # launch_ros keeps name and (normalised) parameters privately; fall back to everything
-        names = _strings(getattr(node, '_Node__node_name', vars(node)))
-        assert name in names
-        texts = _strings(getattr(node, '_Node__parameters', vars(node)))
-        files = [t for t in texts if t.endswith('.yaml')]
-        assert [Path(f).name for f in files] == [parameter_file], (executable, files)
-        assert Path(files[0]).is_file(), files[0]
-        assert ('use_sim_time' in texts) == sim_time
-    assert launch_ros is not None
+    arguments = {argument.name: argument for argument in description.get_launch_arguments()}
+    assert set(arguments) == ARGUMENTS
+    for name, argument in arguments.items():
+        assert argument.description and 'no description' not in argument.description.lower(), name
+        assert argument.default_value is not None, name
 
 
-def test_launch_file_structure_without_ros(monkeypatch):
-    """The same checks against stand-ins for launch / launch_ros / ament_index_python."""
-    built = {}
+class _Recorder:
+    """A stand-in action: keeps its arguments."""
 
-    class LaunchDescription:
-        def __init__(self, entities):
-            self.entities = list(entities)
-            built['description'] = self
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
 
-    class Node:
-        def __init__(self, **kwargs):
-            self.kwargs = kwargs
 
-    fakes = {'launch': types.ModuleType('launch'),
-             'launch_ros': types.ModuleType('launch_ros'),
-             'launch_ros.actions': types.ModuleType('launch_ros.actions'),
-             'ament_index_python': types.ModuleType('ament_index_python'),
-             'ament_index_python.packages': types.ModuleType('ament_index_python.packages')}
-    fakes['launch'].LaunchDescription = LaunchDescription
-    fakes['launch_ros.actions'].Node = Node
-    fakes['launch_ros'].actions = fakes['launch_ros.actions']
+class _LaunchConfiguration:
+    def __init__(self, name):
+        self.name = name
+
+    def perform(self, context):
+        return context.launch_configurations[self.name]
+
+
+class _Context:
+    def __init__(self, values):
+        self.launch_configurations = dict(values)
+
+
+def _stubbed(monkeypatch):
+    """The launch file loaded against stand-ins for launch / launch_ros / ament_index_python."""
+    fakes = {name: types.ModuleType(name) for name in (
+        'launch', 'launch.actions', 'launch.substitutions', 'launch_ros', 'launch_ros.actions',
+        'ament_index_python', 'ament_index_python.packages')}
+    fakes['launch'].LaunchDescription = type('LaunchDescription', (_Recorder,), {})
+    fakes['launch.actions'].DeclareLaunchArgument = type('DeclareLaunchArgument', (_Recorder,), {})
+    fakes['launch.actions'].OpaqueFunction = type('OpaqueFunction', (_Recorder,), {})
+    fakes['launch.substitutions'].LaunchConfiguration = _LaunchConfiguration
+    fakes['launch_ros.actions'].Node = type('Node', (_Recorder,), {})
     fakes['ament_index_python.packages'].get_package_share_directory = (
         lambda package: str(ROOT) if package == 'lwr_hybrid_control' else pytest.fail(package))
     for name, module in fakes.items():
         monkeypatch.setitem(sys.modules, name, module)
+    module = _load('lwr_launch_stubbed')
+    description = module.generate_launch_description()
+    entities = description.args[0]
+    declared = {e.args[0]: e.kwargs for e in entities if type(e).__name__ == 'DeclareLaunchArgument'}
+    functions = [e.kwargs['function'] for e in entities if type(e).__name__ == 'OpaqueFunction']
+    assert len(functions) == 1 and len(declared) + 1 == len(entities)
+    return declared, functions[0]
 
-    description = _load('lwr_launch_stubbed').generate_launch_description()
-    assert description is built['description']
-    assert len(description.entities) == 3 and all(isinstance(e, Node) for e in description.entities)
+
+def _launch(declared, function, **arguments):
+    """The Node stand-ins for ``ros2 launch ... name:=value`` (defaults for the rest)."""
+    unknown = set(arguments) - set(declared)
+    assert not unknown, unknown
+    values = {name: spec['default_value'] for name, spec in declared.items()}
+    for name, value in arguments.items():
+        choices = declared[name].get('choices')
+        assert choices is None or value in choices, (name, value, choices)
+        values[name] = value
+    return {node.kwargs['executable']: node.kwargs for node in function(_Context(values))}
+
+
+def test_launch_arguments_have_defaults_descriptions_and_choices(monkeypatch):
+    declared, _ = _stubbed(monkeypatch)
+    assert set(declared) == ARGUMENTS
+    for name, spec in declared.items():
+        assert isinstance(spec.get('default_value'), str), name
+        assert len(spec.get('description', '')) > 20, name
+    for name in ('use_sim_time', 'lockstep', 'trajectory'):
+        assert declared[name]['choices'] == ['true', 'false']
+    assert 'info' in declared['log_level']['choices']
+
+
+def test_launch_defaults_start_three_nodes_with_their_files(monkeypatch):
+    declared, function = _stubbed(monkeypatch)
+    nodes = _launch(declared, function)
+    assert set(nodes) == set(EXPECTED)
     scripts = _entry_points()
-    seen = set()
-    for node in description.entities:
-        kwargs = node.kwargs
-        executable = kwargs['executable']
-        name, parameter_file, sim_time = EXPECTED[executable]
-        seen.add(executable)
-        assert kwargs['package'] == 'lwr_hybrid_control'
-        assert kwargs['name'] == name
+    for executable, (name, parameter_file, sim_time) in EXPECTED.items():
+        kwargs = nodes[executable]
+        assert kwargs['package'] == 'lwr_hybrid_control' and kwargs['name'] == name
+        assert kwargs['namespace'] == ''
         files = [p for p in kwargs['parameters'] if isinstance(p, (str, os.PathLike))]
-        assert [Path(f).name for f in files] == [parameter_file]
-        assert Path(files[0]) == ROOT / 'config' / parameter_file and Path(files[0]).is_file()
-        overrides = {k: v for p in kwargs['parameters'] if isinstance(p, dict)
-                     for k, v in p.items()}
-        assert overrides == ({'use_sim_time': True} if sim_time else {})
+        assert files == [str(ROOT / 'config' / parameter_file)] and Path(files[0]).is_file()
+        overrides = {k: v for p in kwargs['parameters'] if isinstance(p, dict) for k, v in p.items()}
+        expected = {'use_sim_time': True} if sim_time else {}
+        if executable == 'sim':
+            expected['lockstep'] = False
+        assert overrides == expected
+        assert kwargs['ros_arguments'] == ['--log-level', 'info']
         if scripts:                       # the executable exists (pip/colcon installed package)
             assert executable in scripts, f'no console script {executable!r}'
-    assert seen == set(EXPECTED)
+
+
+def test_launch_arguments_reach_the_nodes(monkeypatch, tmp_path):
+    """use_sim_time:=false lockstep:=true (silently ignored before), a namespace, no trajectory,
+    one parameter file for all after each node's own, another file for one node, a log level."""
+    declared, function = _stubbed(monkeypatch)
+    common, own = tmp_path / 'all.yaml', tmp_path / 'controller.yaml'
+    nodes = _launch(declared, function, use_sim_time='false', lockstep='true', namespace='/arm1',
+                    trajectory='false', params_file=str(common), controller_params_file=str(own),
+                    log_level='warn')
+    assert set(nodes) == {'sim', 'controller'}
+    sim, controller = nodes['sim'], nodes['controller']
+    assert sim['namespace'] == controller['namespace'] == 'arm1'
+    assert sim['parameters'] == [str(ROOT / 'config' / 'sim.yaml'), str(common), {'lockstep': True}]
+    assert controller['parameters'] == [str(own), str(common), {'use_sim_time': False}]
+    assert sim['ros_arguments'] == controller['ros_arguments'] == ['--log-level', 'warn']

@@ -1,7 +1,8 @@
 """lwr_hybrid_control.throttle: at most one report per key and period, the count of the dropped
-ones in the next report, and observers that see every attempt."""
+ones in the next report, and observers that see every attempt; an Episode reported when it begins
+and when it ends."""
 from lwr_hybrid_control import throttle
-from lwr_hybrid_control.throttle import ThrottledLog
+from lwr_hybrid_control.throttle import Episode, ThrottledLog
 
 
 class _Logger:
@@ -13,6 +14,9 @@ class _Logger:
 
     def error(self, message):
         self.lines.append(('error', message))
+
+    def info(self, message):
+        self.lines.append(('info', message))
 
 
 class _Node:
@@ -71,3 +75,32 @@ def test_listened_asks_the_publisher_every_n_calls():
     publisher.count = 0                              # it leaves: two more calls still publish
     assert [listened() for _ in range(6)] == [True, True, False, False, False, False]
     assert publisher.asked == 5
+
+
+def test_episode_is_reported_when_it_begins_and_when_it_ends_once_each():
+    node = _Node()
+    episode = Episode(node, after=0.5)
+    begin = lambda: 'frozen'                                  # noqa: E731
+    end = lambda duration: f'resumed after {duration:.2f} s'  # noqa: E731
+    assert not episode.update(False, 0.0, begin, end)
+    assert not episode.update(True, 1.0, begin, end)          # holds since 1.0
+    assert not episode.update(True, 1.499, begin, end)        # not yet for `after`
+    assert episode.update(True, 1.5, begin, end) and episode.active
+    for t in (1.6, 2.0, 9.0):                                 # goes on: nothing more
+        assert not episode.update(True, t, begin, end)
+    assert episode.update(False, 9.25, begin, end) and not episode.active
+    assert not episode.update(False, 9.5, begin, end)
+    assert node.logger.lines == [('warning', 'frozen'), ('info', 'resumed after 8.25 s')]
+    assert episode.count == 1
+
+
+def test_episode_shorter_than_after_is_not_reported_and_restarts_its_count():
+    node = _Node()
+    episode = Episode(node, after=0.5)
+    calls = []
+    begin = lambda: calls.append('built') or 'frozen'          # noqa: E731
+    for t, condition in ((0.0, True), (0.4, True), (0.45, False), (0.5, True), (0.9, True)):
+        episode.update(condition, t, begin, lambda d: 'resumed')
+    assert node.logger.lines == [] and calls == []             # 0.4 s, then 0.4 s again: no report
+    episode.update(True, 1.0, begin, lambda d: 'resumed')      # 0.5 s since 0.5
+    assert node.logger.lines == [('warning', 'frozen')] and calls == ['built']
