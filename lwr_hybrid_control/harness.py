@@ -18,6 +18,10 @@ from lwr_hybrid_control.trajectory_node import TrajectoryNode
 from lwr_sim.sim_node import SimNode
 
 BASE_FRAME = 'lwr_base_link'
+# Simulated times are sums of control periods (1e-3 s is not a binary fraction): two times meant to
+# be equal differ by rounding, ~1e-16 s per period summed (1e-10 s after 1e6 periods). Times
+# closer than this count as equal: far above the rounding, far below a control period.
+TIME_TOLERANCE = 1e-9       # s
 
 
 def _overrides(values):
@@ -83,12 +87,18 @@ class System:
         return int(round(self.sim.physics.time * 1e9))
 
     def run_until(self, sim_time, events=(), wall_timeout=None, progress=None):
-        """Spin until the simulator reaches ``sim_time``; ``events`` are (time, callable) pairs."""
+        """Spin until the simulator reaches ``sim_time`` (s).
+
+        ``events``: (time, callable) pairs, each called once, in time order, as soon as the
+        simulated time has reached its time (within TIME_TOLERANCE); those due by ``sim_time``
+        are all called before this returns, later ones are not. ``wall_timeout`` (s): raise
+        TimeoutError if the simulation has not got there by then. ``progress(t)`` is called
+        every 0.1 s of simulated time."""
         pending = sorted(events, key=lambda event: event[0])
         start = wall.monotonic()
         last_report = -1.0
-        while self.sim_time < sim_time - 1e-9:
-            while pending and pending[0][0] <= self.sim_time + 1e-9:
+        while self.sim_time < sim_time - TIME_TOLERANCE:
+            while pending and pending[0][0] <= self.sim_time + TIME_TOLERANCE:
                 pending.pop(0)[1]()
             self.executor.spin_once(timeout_sec=0.05)
             if wall_timeout is not None and wall.monotonic() - start > wall_timeout:
@@ -96,8 +106,8 @@ class System:
             if progress is not None and self.sim_time - last_report >= 0.1:
                 last_report = self.sim_time
                 progress(self.sim_time)
-        for _, action in pending:
-            if _ <= sim_time:
+        for event_time, action in pending:
+            if event_time <= sim_time + TIME_TOLERANCE:
                 action()
 
     # --- the user's actions ---------------------------------------------------------------
