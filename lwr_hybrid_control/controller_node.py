@@ -74,6 +74,10 @@ COMPLIANT_FRAME = 'compliant_frame'
 # (the sensor's first sample follows the first joint state); after this long (s) it is. Once data
 # has come, any gap beyond ft_timeout is reported when it begins and when it ends.
 FT_START_GRACE = 0.5
+# A gap shorter than this (s) is at most a few late samples (in real time a stalled period makes
+# the last sample look older than ft_timeout for one step: 'frozen ... resumed after 0.00 s'):
+# not reported. The force loop is frozen for it all the same (ft_stale).
+FT_FROZEN_REPORT_AFTER = 0.1
 _GOAL_FRAMES = {BASE_FRAME: 'base', COMPLIANT_FRAME: 'compliant'}
 
 # name -> (ParameterType, description, floating point range or None)
@@ -171,8 +175,9 @@ class ControllerNode(Node):
     def __init__(self, **node_kwargs):
         super().__init__('controller', **node_kwargs)
         self._log = ThrottledLog(self)      # throttled reports, cheap when dropped
-        # a frozen force loop: reported once when it begins, once when it ends
-        self._ft_frozen = Episode(self)
+        # a frozen force loop: reported once when it begins (held FT_FROZEN_REPORT_AFTER), once
+        # when it ends
+        self._ft_frozen = Episode(self, after=FT_FROZEN_REPORT_AFTER)
         self._ft_seen = False           # an F/T sample was accepted since the start
         self._first_state_time = None   # s, the first joint state's time (while no F/T came)
         coerce_overrides(self, _DECLARED_TYPES)      # -p stiffness:="[1500, ...]" means doubles

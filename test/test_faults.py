@@ -189,13 +189,13 @@ def test_ft_dropout_in_contact_freezes_the_force_loop_and_resumes_without_a_jump
         t_drop = system.sim_time
         _run(system, t_drop + FT_TIMEOUT + 0.005)
         assert core.ft_stale
-        assert any('force loop frozen' in text for text in spy.texts())
         frozen_integral = core.force_integral
         system.publish_goal_wrench([0.0, 0.0, 2 * FORCE, 0.0, 0.0, 0.0])
         t_resume = t_drop + 0.3
         t, probes = _sample(system, t_resume, 0.002,
                             lambda: (core.ft_stale, core.force_integral, _contact_z(system)))
         assert all(stale for stale, _, _ in probes)
+        assert any('force loop frozen' in text for text in spy.texts())    # reported after 0.1 s
         assert max(np.abs(integral - frozen_integral).max() for _, integral, _ in probes) < 1e-12
         forces = np.array([force for _, _, force in probes])
         assert np.abs(forces - FORCE).max() < 1.0          # still 10 N: the goal is not acted on
