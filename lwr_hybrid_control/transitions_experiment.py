@@ -19,7 +19,6 @@ rest). Written like the other experiments: ``plot.png``, ``metrics.json``, ``rec
 """
 import dataclasses
 import json
-import math
 import time as wall
 from pathlib import Path
 
