@@ -25,6 +25,7 @@
   <!-- not in the public rosdep index: rosdep.yaml of this repository maps it to pip (README) -->
   <exec_depend>python3-mujoco</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

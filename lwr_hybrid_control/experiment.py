@@ -4,11 +4,14 @@
     experiment force-z filter-x         some of them
     experiment --list                   what there is
     experiment all --output DIR --short shorter runs (what the test suite uses)
+    experiment force-z --verbose        with the nodes' INFO log lines (default: warnings only)
 
 Each experiment runs the simulator in lock-step with the controller and the trajectory in one
 process on simulated time, and writes to ``<output>/<name>/``: ``plot.png``, ``metrics.json``
 and ``recording.mcap`` (rosbag2's MCAP layout). The run exits non-zero, saying why, when a
-result leaves its expected band.
+result leaves its expected band. It prints one verdict line per experiment (name, pass or fail,
+its key figures, wall time) on stdout; while one runs, a progress bar (tqdm) on stderr if that is
+a terminal.
 """
 import argparse
 import dataclasses
@@ -217,12 +220,13 @@ def run(experiment, context, output_dir=None, progress=True):
         events.append((experiment.t_contact_loss, lambda: system.set_parameters(
             system.sim, surface_pose=[float(v) for v in experiment.lost_surface_pose])))
     started = wall.monotonic()
-    bar = _ProgressBar(experiment.name, experiment.duration) if progress else None
+    bar = _progress_bar(experiment) if progress else None
     try:
-        system.run_until(experiment.duration, events, progress=bar.update if bar else None)
+        system.run_until(experiment.duration, events,
+                         progress=(lambda t: bar.update(t - bar.n)) if bar is not None else None)
     finally:
-        if bar:
-            bar.finish()
+        if bar is not None:
+            bar.close()
     wall_time = wall.monotonic() - started
     data = _extract(system)
     metrics, problems = evaluate(experiment, data)
@@ -388,23 +392,52 @@ def plot(experiment, data, path):
     plt.close(fig)
 
 
-class _ProgressBar:
-    def __init__(self, name, duration):
-        self.name, self.duration = name, duration
-        self.tty = sys.stderr.isatty()
-        self.last = -1
+def _progress_bar(experiment):
+    """The bar of one run (simulated seconds), on stderr only if it is a terminal (tqdm's
+    disable=None): piped into a file or a CI log it would be thousands of carriage returns. It
+    disappears when the run ends (leave=False); the verdict line takes its place."""
+    from tqdm import tqdm
+    return tqdm(total=experiment.duration, desc=f'{experiment.name:<24}', unit='s', leave=False,
+                disable=None, file=sys.stderr, mininterval=0.2,
+                bar_format='{desc} {bar} {n:4.1f}/{total:g} s simulated [{elapsed}<{remaining}]')
 
-    def update(self, t):
-        fraction = min(1.0, t / self.duration)
-        step = int(fraction * 40)
-        if self.tty and step != self.last:
-            self.last = step
-            sys.stderr.write(f'\r  {self.name:<24} [{"#" * step}{"." * (40 - step)}] {t:5.1f}/{self.duration:.0f} s')
-            sys.stderr.flush()
 
-    def finish(self):
-        if self.tty:
-            sys.stderr.write('\n')
+# The nodes the runner creates (lwr_hybrid_control.harness.System): their loggers are kept at
+# warning level while it runs, unless --verbose (their INFO lines tell a developer, not a user).
+NODE_LOGGERS = ('lwr_sim', 'controller', 'trajectory', 'experiment_driver')
+
+
+def _set_node_log_level(severity):
+    from rclpy.logging import set_logger_level
+    for name in NODE_LOGGERS:
+        set_logger_level(name, severity)
+
+
+def key_figures(experiment, metrics):
+    """The figures that say how one run went, for its verdict line."""
+    def figure(key, label, scale, unit, digits):
+        value = metrics.get(key)
+        return f'{label} {value * scale:.{digits}f} {unit}' if isinstance(value, (int, float)) else None
+
+    if experiment.is_force:
+        figures = [figure('steady_state_force_error_N', 'force error', 1, 'N', 2),
+                   figure('peak_force_during_push_N', 'push peak', 1, 'N', 1),
+                   figure('travel_after_contact_loss_m', 'travel after contact loss', 100, 'cm', 1)]
+    elif experiment.filtered_axis is not None:
+        figures = [figure('max_filtered_axis_deviation_m', f"{'xyz'[experiment.filtered_axis]} off S by",
+                          1e3, 'mm', 2),
+                   figure('tracking_rmse_m', 'tracking RMSE', 1e3, 'mm', 1)]
+    else:
+        figures = [figure('tracking_rmse_m', 'tracking RMSE', 1e3, 'mm', 1)]
+    return ', '.join(f for f in figures if f)
+
+
+def verdict_line(experiment, metrics, problems):
+    """One line: name, pass/fail, key figures, wall time (and why it failed)."""
+    wall_time = metrics.get('wall_time_s')
+    line = (f"{experiment.name:<24} {'FAIL' if problems else 'pass'}  {key_figures(experiment, metrics)}"
+            + (f'  ({wall_time:.1f} s)' if isinstance(wall_time, (int, float)) else ''))
+    return line + (f"  -- {'; '.join(problems)}" if problems else '')
 
 
 def main(argv=None):
@@ -413,6 +446,9 @@ def main(argv=None):
     parser.add_argument('--output', default='output', help='folder for plots, metrics and recordings')
     parser.add_argument('--short', action='store_true', help='shorter runs (as in the test suite)')
     parser.add_argument('--list', action='store_true', help='list the experiments and exit')
+    parser.add_argument('--verbose', action='store_true',
+                        help="show the nodes' INFO log lines (default: warnings and errors only); "
+                             'no progress bar then, the log is the progress')
     args = parser.parse_args(argv)
     if args.list:
         for experiment in EXPERIMENTS.values():
@@ -425,21 +461,27 @@ def main(argv=None):
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     import rclpy
     context = rclpy.Context()
+    from rclpy.logging import LoggingSeverity
     rclpy.init(context=context)
+    if not args.verbose:
+        _set_node_log_level(LoggingSeverity.WARN)
+    print(f"{len(names)} experiment(s) of the paper's Sec. V{' (shortened)' if args.short else ''}, "
+          'lock-step on simulated time', flush=True)
     results, failed = {}, []
     try:
         for name in names:
             experiment = EXPERIMENTS[name]
             if args.short:
                 experiment = shortened(experiment)
-            print(f'running {name}: {experiment.title}', flush=True)
-            metrics, problems = run(experiment, context, args.output)
+            metrics, problems = run(experiment, context, args.output, progress=not args.verbose)
+            print(verdict_line(experiment, metrics, problems), flush=True)
             results[name] = metrics
             if problems:
                 failed.append((name, problems))
     finally:
         rclpy.shutdown(context=context)
-    _print_table(results)
+    if len(results) > 1:
+        _print_table(results)
     summary = Path(args.output) / 'summary.json'
     summary.parent.mkdir(parents=True, exist_ok=True)
     summary.write_text(json.dumps(results, indent=2))

@@ -7,6 +7,11 @@ error below 0.2 N, a push raises it to 13-17 N, and after the plate is gone the 
 0.15-0.25 m with anti-windup and further without.
 """
 import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -44,3 +49,36 @@ def test_recording_is_readable_mcap_with_ros2_schemas(ros_context, tmp_path):
             assert list(decoded.name) == [f'lwr_joint_{i}' for i in range(1, 8)]
             count += 1
         assert count >= 750  # one state per 1 ms control period
+
+
+def _run_runner(*args, tmp_path):
+    """The runner as a user starts it (stdout and stderr piped: not a terminal, so no bar)."""
+    env = dict(os.environ)
+    root = str(Path(__file__).resolve().parents[1])
+    env['PYTHONPATH'] = os.pathsep.join([root] + ([env['PYTHONPATH']] if env.get('PYTHONPATH') else []))
+    result = subprocess.run(
+        [sys.executable, '-m', 'lwr_hybrid_control.experiment', '--short', *args,
+         '--output', str(tmp_path)], env=env, capture_output=True, text=True, timeout=300)
+    return result.returncode, result.stdout, result.stderr
+
+
+def test_runner_prints_one_verdict_line_per_experiment_and_no_node_info(tmp_path):
+    code, out, err = _run_runner('free-motion', 'filter-z', tmp_path=tmp_path)
+    assert code == 0, out + err
+    verdicts = [line for line in out.splitlines() if re.match(r'^\S+\s+(pass|FAIL)\s', line)]
+    assert [line.split()[:2] for line in verdicts] == [['free-motion', 'pass'], ['filter-z', 'pass']], out
+    assert re.search(r'tracking RMSE \d+\.\d mm', verdicts[0]), verdicts[0]
+    assert re.search(r'z off S by \d+\.\d\d mm', verdicts[1]), verdicts[1]
+    assert re.search(r'\(\d+\.\d s\)$', verdicts[0]), verdicts[0]       # its wall time
+    # the nodes stay at warning level: none of their INFO lines (e.g. 'controller ready'), and
+    # stderr (not a terminal here) holds no progress bar either
+    assert '[INFO]' not in out + err, out + err
+    assert '\r' not in err and 'simulated [' not in err, err
+    assert len(out.splitlines()) < 20, out
+
+
+def test_runner_verbose_brings_the_node_info_lines_back(tmp_path):
+    code, out, err = _run_runner('free-motion', '--verbose', tmp_path=tmp_path)
+    assert code == 0, out + err
+    assert re.search(r'\[INFO\] \[[0-9.]+\] \[controller\]: controller ready', out + err), out + err
+    assert re.search(r'^free-motion\s+pass\s', out, re.MULTILINE), out
