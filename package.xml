@@ -22,7 +22,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>pinocchio</exec_depend>
-  <!-- not in the public rosdep index: rosdep.yaml of this repository maps it to pip (README) -->
+  <!-- not in the public rosdep index: rosdep.yaml of this repository maps it to pip (docs/install.md) -->
   <exec_depend>python3-mujoco</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>

@@ -64,7 +64,7 @@ FORCE_SETTLE = 2.5  # force experiments: the path starts once contact has settle
 # The plates of the experiments are frictionless (lubricated). With Coulomb friction (mu = 0.2) the
 # simulated contact holds while the ball slides slowly (normal force std 0.14 N at 0.05 m/s), but at
 # the path's speeds (up to 0.35 m/s) it still drops out for single milliseconds (force error during
-# the motion 1.9 N rms against 1.3 N frictionless): see README, "Results".
+# the motion 1.9 N rms against 1.3 N frictionless): see docs/results.md, "Friction".
 SURFACE_FRICTION = 0.0
 # Force gains of the experiments: the node's defaults (config/controller.yaml, K_p 0.5, K_i 6 1/s).
 # K_p 1.0 / K_i 20 1/s tracked 10 N better while sliding along z but made the contact along x

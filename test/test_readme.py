@@ -1,5 +1,5 @@
-"""The README works as written: its Python example runs and prints what it says, its two commands
-and its links to docs/ exist."""
+"""The README works as written: its Python example runs and prints figures in the physical
+bands of what it says; its two commands and its links to docs/ exist."""
 import os
 import re
 import subprocess
