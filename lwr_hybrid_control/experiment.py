@@ -435,9 +435,10 @@ def key_figures(experiment, metrics):
 def verdict_line(experiment, metrics, problems):
     """One line: name, pass/fail, key figures, wall time (and why it failed)."""
     wall_time = metrics.get('wall_time_s')
-    line = (f"{experiment.name:<24} {'FAIL' if problems else 'pass'}  {key_figures(experiment, metrics)}"
-            + (f'  ({wall_time:.1f} s)' if isinstance(wall_time, (int, float)) else ''))
-    return line + (f"  -- {'; '.join(problems)}" if problems else '')
+    parts = [f"{experiment.name:<24} {'FAIL' if problems else 'pass'}", key_figures(experiment, metrics),
+             f'({wall_time:.1f} s)' if isinstance(wall_time, (int, float)) else '',
+             f"-- {'; '.join(problems)}" if problems else '']
+    return '  '.join(part for part in parts if part)
 
 
 def main(argv=None):
@@ -465,8 +466,8 @@ def main(argv=None):
     rclpy.init(context=context)
     if not args.verbose:
         _set_node_log_level(LoggingSeverity.WARN)
-    print(f"{len(names)} experiment(s) of the paper's Sec. V{' (shortened)' if args.short else ''}, "
-          'lock-step on simulated time', flush=True)
+    print(f"{len(names)} experiment{'s' if len(names) != 1 else ''} of the paper's Sec. V"
+          f"{' (shortened)' if args.short else ''}, lock-step on simulated time", flush=True)
     results, failed = {}, []
     try:
         for name in names:

@@ -82,3 +82,14 @@ def test_runner_verbose_brings_the_node_info_lines_back(tmp_path):
     assert code == 0, out + err
     assert re.search(r'\[INFO\] \[[0-9.]+\] \[controller\]: controller ready', out + err), out + err
     assert re.search(r'^free-motion\s+pass\s', out, re.MULTILINE), out
+
+
+def test_verdict_line_of_a_failed_run_says_fail_and_why():
+    line = runner.verdict_line(runner.EXPERIMENTS['force-x'],
+                               {'steady_state_force_error_N': 0.3, 'peak_force_during_push_N': 14.2,
+                                'travel_after_contact_loss_m': 0.21, 'wall_time_s': 12.3},
+                               ['steady_state_force_error_N 0.3000 outside [0.0, 0.2]'])
+    assert line.split()[:2] == ['force-x', 'FAIL']
+    assert 'force error 0.30 N, push peak 14.2 N, travel after contact loss 21.0 cm  (12.3 s)' in line
+    assert line.endswith('-- steady_state_force_error_N 0.3000 outside [0.0, 0.2]')
+    assert '\n' not in line
