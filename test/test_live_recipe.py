@@ -30,7 +30,7 @@ def _section(text, heading):
 def recipe_steps():
     """('pub', topic, message) and ('set', node, name, value) of the README's first bash block of
     the live section after the start command, in order."""
-    section = _section(README.read_text(encoding='utf-8'), 'Live use')
+    section = _section(README.read_text(encoding='utf-8'), 'Try it live')
     blocks = re.findall(r'```bash\n(.*?)```', section, flags=re.S)
     steps = []
     for line in blocks[1].splitlines():
@@ -102,7 +102,7 @@ def test_the_readme_recipe_presses_ten_newton_and_counters_the_push(ros_context)
         assert released.min() > 5.0 and released[-1] == pytest.approx(10.0, abs=1.0)   # in contact
 
         refused = re.search(r'`(ros2 param set /controller selection_vector "\[0, 0, 2[^`]*)`',
-                            _section(README.read_text(encoding='utf-8'), 'Live use'))
+                            _section(README.read_text(encoding='utf-8'), 'Try it live'))
         assert refused, 'the refused example is gone from the README'
         words = shlex.split(refused.group(1))
         result, = system.set_parameters(system.controller, **{words[4]: yaml.safe_load(words[5])})
