@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lwr_hybrid_control.transitions_experiment import Transitions
+
 
 # Orientations of the tool (quaternion x y z w, lwr_base_link). The LWR4's joint limits
 # (J2, J4, J6 +-120 deg) and the 0.25 m from wrist centre to ball tip leave few constant
@@ -145,6 +147,7 @@ EXPERIMENTS = {e.name: e for e in [
     _filter_experiment(0), _filter_experiment(1), _filter_experiment(2),
     _force_experiment(0, True), _force_experiment(0, False),
     _force_experiment(2, True), _force_experiment(2, False),
+    Transitions(),
 ]}
 
 # Expected bands; a result outside makes the run fail.
@@ -163,7 +166,10 @@ TRACKING_RMSE_MAX = 0.03
 
 
 def shortened(experiment):
-    """A shorter run for the test suite: fewer path segments, earlier events."""
+    """A shorter run for the test suite: fewer path segments, earlier events (a scenario with its
+    own run, transitions, is short already)."""
+    if hasattr(experiment, 'run'):
+        return experiment
     if experiment.is_force:
         return dataclasses.replace(experiment, duration=11.0, t_push=5.0, t_release=6.5,
                                    t_contact_loss=8.0)
@@ -188,6 +194,14 @@ def _topics():
 
 def run(experiment, context, output_dir=None, progress=True):
     """Run one experiment; returns (metrics dict, problems list)."""
+    if hasattr(experiment, 'run'):           # a scenario of its own (transitions_experiment)
+        bar = _progress_bar(experiment) if progress else None
+        try:
+            return experiment.run(context, output_dir,
+                                  (lambda t: bar.update(t - bar.n)) if bar is not None else None)
+        finally:
+            if bar is not None:
+                bar.close()
     from lwr_hybrid_control.harness import System
     from lwr_hybrid_control.spatial import quaternion_to_matrix, matrix_to_rpy
 
@@ -419,6 +433,8 @@ def key_figures(experiment, metrics):
         value = metrics.get(key)
         return f'{label} {value * scale:.{digits}f} {unit}' if isinstance(value, (int, float)) else None
 
+    if hasattr(experiment, 'key_figures'):
+        return experiment.key_figures(metrics)
     if experiment.is_force:
         figures = [figure('steady_state_force_error_N', 'force error', 1, 'N', 2),
                    figure('peak_force_during_push_N', 'push peak', 1, 'N', 1),
@@ -466,7 +482,7 @@ def main(argv=None):
     rclpy.init(context=context)
     if not args.verbose:
         _set_node_log_level(LoggingSeverity.WARN)
-    print(f"{len(names)} experiment{'s' if len(names) != 1 else ''} of the paper's Sec. V"
+    print(f"{len(names)} experiment{'s' if len(names) != 1 else ''} (the paper's Sec. V and the transitions of a user's task)"
           f"{' (shortened)' if args.short else ''}, lock-step on simulated time", flush=True)
     results, failed = {}, []
     try:

@@ -10,7 +10,8 @@ stiffness with 500 N/m along z), then, through the nodes as a user would drive t
   D  stiffer           stiffness z 500 -> 1500 N/m while pressing
   E  more damping      damping_ratio 0.7 -> 2.0 while pressing
   F  lift off          s = 0 with the goal at S: the force falls to zero, monotonically
-  G  out of reach      a goal the arm cannot reach, (-1.0, 0.5, 0.5): speed bounded, rest, a warning
+  G  out of reach      the plate off, a goal the arm cannot reach, (-1.0, 0.5, 0.5) (issue 17's
+                       case): the TCP speed bounded, the arm at rest, a warning
 
 Every period the truth is sampled from the simulator (contact force, TCP speed, joint speeds)
 next to the commanded torques; the metrics say per phase what the acceptance of issue 17 asks
@@ -81,8 +82,31 @@ def _phase_window(name):
     return start, end
 
 
+@dataclasses.dataclass(frozen=True)
+class Transitions:
+    """The scenario as the experiment runner lists, runs and reports it (experiment.EXPERIMENTS)."""
+    name: str = 'transitions'
+    title: str = ('a user\'s task: touch, force<->motion switches in contact, stiffness and damping '
+                  'changes, lift-off, a goal out of reach')
+    duration: float = DURATION
+    is_force: bool = False
+    filtered_axis: int = None
+
+    def run(self, context, output_dir=None, progress=None):
+        return run(context, output_dir, progress)
+
+    @staticmethod
+    def key_figures(metrics):
+        figures = [('A_first_contact_peak_N', 'first contact {:.1f} N'),
+                   ('max_torque_step_Nm', 'torque step {:.2f} Nm/period'),
+                   ('B_force_range_N', 'force->motion {0[0]:.1f}-{0[1]:.1f} N'),
+                   ('G_tcp_speed_ratio', 'out of reach {:.2f} x max speed')]
+        return ', '.join(text.format(metrics[key]) for key, text in figures if key in metrics)
+
+
 def run(context, output_dir=None, progress=None):
-    """Run the scenario; returns (metrics, problems) like experiment.run."""
+    """Run the scenario; returns (metrics, problems) like experiment.run. ``progress(t)``: called
+    every 0.1 s of simulated time."""
     from sensor_msgs.msg import JointState
 
     from lwr_hybrid_control import experiment as ex
@@ -126,6 +150,7 @@ def run(context, output_dir=None, progress=None):
         (PHASES['E more damping'], lambda: system.set_parameters(controller, damping_ratio=2.0)),
         (PHASES['F lift off'] - 0.01, lambda: system.publish_goal_pose(list(ex.START), orientation)),
         (PHASES['F lift off'], lambda: system.set_parameters(controller, selection_vector=MOTION)),
+        (PHASES['G out of reach'] - 0.01, lambda: system.set_parameters(system.sim, surface_enabled=False)),
         (PHASES['G out of reach'], lambda: system.publish_goal_pose(list(UNREACHABLE), orientation)),
     ]
     warnings = []               # what the controller reported (its throttled reports)
@@ -141,6 +166,7 @@ def run(context, output_dir=None, progress=None):
     torque_times = np.array([t for t, _ in system.messages('/motor_torques')])
     metrics, problems = evaluate(data, torques, torque_times,
                                  max_linear_speed=float(controller.get_parameter('max_linear_speed').value))
+    metrics['sim_time_s'] = round(system.sim_time, 6)
     metrics['wall_time_s'] = round(wall_time, 3)
     metrics['warnings'] = warnings
     if output_dir is not None:
