@@ -23,7 +23,9 @@ controller:
     metric: identity
 
     # --- Cartesian impedance (Sec. II-B, Eq. 5-6) -------------------------------------------------
-    # Diagonal of the Cartesian stiffness K_x, base axes, at the TCP: 3 x N/m, 3 x Nm/rad.
+    # Diagonal of the Cartesian stiffness K_x in the axes of the compliant frame (its rotation;
+    # base axes for the default compliant_frame), at the TCP: 3 x N/m, 3 x Nm/rad, i.e.
+    # K_x = blockdiag(R_c diag(k_t) R_c^T, R_c diag(k_r) R_c^T); damping_ratio per axis of it too.
     # Table II, free directions: 1500 N/m translational, 200 Nm/rad rotational. For the force
     # experiments Table II lowers the force axis to 500 N/m (x for the force along x, z for z).
     stiffness: [1500.0, 1500.0, 1500.0, 200.0, 200.0, 200.0]
@@ -31,6 +33,17 @@ controller:
     # D_x = A D_zeta K1 + K1 D_zeta A (Lambda = A A, K_x = K1 K1) of [17]. Table II: 0.7 (the table
     # lists it under "D_x [Ns/m]"; it is dimensionless).
     damping_ratio: 0.7
+    # Time [s] over which a change of the impedance gains is interpolated linearly from the value
+    # in force to the new one (0 = at once): stiffness, damping_ratio, the rotation of
+    # compliant_frame (the stiffness is diagonal in its axes), nullspace_stiffness,
+    # nullspace_damping, nullspace_posture, joint_limit_gain, joint_limit_margin and torque_limits.
+    # A change during a ramp starts a new one from where the gains are. Along force-controlled
+    # axes a stiffness change also moves the setpoint so that the spring keeps its share of the
+    # press (K_new (x_d' - x) = K_old (x_d - x)): the contact force does not move. At once, a
+    # stiffness change 500 -> 1500 N/m while pressing 10 N (Sec. V-C) stepped the torque by
+    # 10.7 Nm in one period; 0.5 s spreads any such change over 500 periods (the torque steps of
+    # that change: < 0.1 Nm per period). Not in the paper. Range [0, 10] s.
+    impedance_ramp_time: 0.5
     # What the damper D_x of Eq. 5 acts on. The paper writes Eq. 5 for a fixed setpoint x_d, so it
     # damps the absolute velocity, -D_x J theta_dot. With a moving setpoint (the Table I path, up
     # to 0.35 m/s) that damper brakes the TCP against the motion: it lags the setpoint by about
@@ -124,6 +137,17 @@ controller:
     # Motor torque limits [Nm] the output is clipped to: the LWR4 limits of the URDF
     # (176, 176, 100, 100, 100, 38, 38); lower values are allowed, higher ones refused.
     torque_limits: [176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0]
+    # Largest change of any motor torque from one control period to the next [Nm per period]
+    # (delta_tau_max of Mayr's and Franka's impedance controllers, 1 Nm there too): the commanded
+    # torque moves at most this far toward the law's value each period, before the torque limits.
+    # The ramps above keep gain changes far below it; this bounds what no ramp covers (e.g.
+    # joint_stiffness, track_setpoint_velocity switched off while moving, a task switch), so that
+    # no parameter change of any kind steps the torque by more. Measured (short experiments): in
+    # free motion the 100 Hz goals step the torque by up to 2.5 Nm (tracking RMSE 3.8 -> 3.9 mm
+    # with the bound), at first contact in force-z by up to 16 Nm (peak impact force on the 10 ms
+    # average 30.9 -> 35.2 N with the bound); all of Sec. V's bands hold. 0 = no bound.
+    # Not in the paper. Range [0, 176] Nm.
+    max_torque_step: 1.0
     # Joint stiffness K [Nm/rad] the controller assumes for the auxiliary link position
     # q_bar = theta - K^-1 g(q_bar) (Sec. II-B, [17]). Must match the plant: these are the values of
     # the simulator (config/sim.yaml joint_stiffness), not published LWR4 data.

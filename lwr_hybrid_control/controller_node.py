@@ -35,7 +35,8 @@ from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
 from lwr_hybrid_control.throttle import Episode, Listened, ThrottledLog
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, pose_values, wrench_values
-from lwr_hybrid_control.hybrid_controller import ControllerConfig, HybridController
+from lwr_hybrid_control.hybrid_controller import (IMPEDANCE_RAMP_TIME_MAX, MAX_TORQUE_STEP_MAX, ControllerConfig,
+                                                  HybridController)
 from lwr_hybrid_control.joint_elasticity import joint_stiffness_problem
 from lwr_hybrid_control.kinestatic import LENGTH_SCALE_RANGE
 from lwr_hybrid_control.robot import TCP_FRAME, RobotModel
@@ -88,9 +89,14 @@ _PARAMETERS = {
     'compliant_frame': (ParameterType.PARAMETER_DOUBLE_ARRAY,
                         'pose of the compliant frame in lwr_base_link: x y z [m] roll pitch yaw [rad]', None),
     'stiffness': (ParameterType.PARAMETER_DOUBLE_ARRAY,
-                  'Cartesian stiffness K_x diagonal, base axes: 3 x N/m, 3 x Nm/rad (Table II)', None),
+                  'Cartesian stiffness K_x diagonal in the axes of compliant_frame, at the TCP: '
+                  '3 x N/m, 3 x Nm/rad (Table II)', None),
     'damping_ratio': (ParameterType.PARAMETER_DOUBLE,
                       'damping ratio of the Cartesian impedance (Table II: 0.7)', (0.0, 5.0)),
+    'impedance_ramp_time': (ParameterType.PARAMETER_DOUBLE,
+                            'time over which changes of stiffness, damping_ratio, the compliant frame\'s '
+                            'rotation, the nullspace gains and the torque limits are interpolated, s; '
+                            '0 = at once', (0.0, IMPEDANCE_RAMP_TIME_MAX)),
     'force_kp': (ParameterType.PARAMETER_DOUBLE_ARRAY, 'proportional force gains K_p (Eq. 9), 6 values', None),
     'force_ki': (ParameterType.PARAMETER_DOUBLE_ARRAY, 'integral force gains K_i (Eq. 9), 6 values, 1/s', None),
     'integral_limit': (ParameterType.PARAMETER_DOUBLE_ARRAY,
@@ -116,6 +122,9 @@ _PARAMETERS = {
                                         'low-pass time constant of the setpoint twist the damper subtracts, '
                                         's; 0 = none', (0.0, 1.0)),
     'torque_limits': (ParameterType.PARAMETER_DOUBLE_ARRAY, 'motor torque limits, 7 values, Nm', None),
+    'max_torque_step': (ParameterType.PARAMETER_DOUBLE,
+                        'largest change of a motor torque between consecutive control periods, Nm; '
+                        '0 = no bound', (0.0, MAX_TORQUE_STEP_MAX)),
     'length_scale': (ParameterType.PARAMETER_DOUBLE,
                      'length p of the pseudo-twists (Eq. 16), m', LENGTH_SCALE_RANGE),
     'metric': (ParameterType.PARAMETER_STRING, "metric of the filters (Eq. 13): 'identity' or 'delta'", None),

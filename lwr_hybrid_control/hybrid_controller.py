@@ -8,7 +8,8 @@ One control period (:meth:`HybridController.step`):
    pose (cached, recomputed when the goal or the reference changes) and the consistent wrench
    w_a in Σ_c; the impedance setpoint x_d and the desired wrench F_d follow them rate-limited;
 3. the impedance torque τ_ic of Eq. 5-6 with D_x designed every period from the damping ratio and
-   the current Cartesian inertia Λ (the damper on J θ̇ − ẋ_d, ẋ_d the setpoint's twist, when
+   the current Cartesian inertia Λ, K_x and D_x diagonal in Σ_c's axes at the TCP and ramped
+   after a change (impedance_ramp), the damper on J θ̇ − ẋ_d, ẋ_d the setpoint's twist, when
    ``track_setpoint_velocity``; on J θ̇ as printed otherwise), plus the dynamically consistent
    nullspace task: posture spring-damper and repulsion from the joint limits;
 4. the PI force law of Eq. 7-9 (anti-windup of Sec. IV-B) on the wrench error in Σ_c about o_c,
@@ -21,7 +22,13 @@ One control period (:meth:`HybridController.step`):
 
 Frames: the goal pose and the TCP pose are TCP poses in the base frame; wrenches follow the
 project convention (DESIGN.md: the wrench the environment exerts on the tool, about the origin of
-the frame they are expressed in). The Cartesian stiffness is diagonal in base axes at the TCP.
+the frame they are expressed in). The Cartesian stiffness is diagonal in the axes of Σ_c at the
+TCP (in base axes for the default Σ_c = base).
+
+Changes of the impedance gains (stiffness, damping ratio, Σ_c's rotation as far as the stiffness
+is concerned, the nullspace and joint-limit gains, the posture, the torque limits) are
+interpolated over ``impedance_ramp_time`` (docs/transitions.md, "Impedance ramp and task-frame
+stiffness"); along force-controlled axes a stiffness change keeps the spring's share of the press.
 """
 import dataclasses
 import math
@@ -32,8 +39,9 @@ import pinocchio as pin
 
 from . import resources, spatial
 from .force import ForceController
-from .impedance import (cartesian_inertia, damping_design, impedance_torque, joint_limit_torque,
+from .impedance import (cartesian_inertia, factorized_damping, impedance_torque, joint_limit_torque,
                         nullspace_torque, pose_error)
+from .impedance_ramp import Ramp, TaskImpedance, preload_shift
 from .joint_elasticity import joint_stiffness_problem
 from .kinestatic import LENGTH_SCALE_RANGE, KinestaticFilter, validate_selection_vector
 
@@ -44,6 +52,11 @@ MAX_STEP_DT = 0.02
 # moments larger (the node refuses far less: beyond the arm's reach and the F/T range)
 POSITION_LIMIT = 1e3                 # m
 WRENCH_LIMIT = 1e6                   # N for the force, Nm for the moment
+#: Longest impedance ramp, s: a longer one would leave the old gains in force for longer than a
+#: user waits for a parameter change to act
+IMPEDANCE_RAMP_TIME_MAX = 10.0
+#: Largest max_torque_step, Nm per period: the largest torque limit (URDF, 176 Nm), i.e. no bound
+MAX_TORQUE_STEP_MAX = 176.0
 
 _YAML_CACHE = {}
 
@@ -101,6 +114,7 @@ class ControllerConfig:
     compliant_frame: list = _from_yaml('compliant_frame')
     stiffness: list = _from_yaml('stiffness')
     damping_ratio: float = _from_yaml('damping_ratio')
+    impedance_ramp_time: float = _from_yaml('impedance_ramp_time')
     force_kp: list = _from_yaml('force_kp')
     force_ki: list = _from_yaml('force_ki')
     integral_limit: list = _from_yaml('integral_limit')
@@ -114,6 +128,7 @@ class ControllerConfig:
     track_setpoint_velocity: bool = _from_yaml('track_setpoint_velocity')
     setpoint_velocity_time_constant: float = _from_yaml('setpoint_velocity_time_constant')
     torque_limits: list = _from_yaml('torque_limits')
+    max_torque_step: float = _from_yaml('max_torque_step')
     length_scale: float = _from_yaml('length_scale')
     metric: str = _from_yaml('metric')
     max_linear_speed: float = _from_yaml('max_linear_speed')
@@ -182,6 +197,9 @@ class ControllerConfig:
             'compliant_frame': check('compliant_frame', compliant_frame),
             'stiffness': check('stiffness', lambda v: _vector(v, 6, 'stiffness', 0.0)),
             'damping_ratio': check('damping_ratio', damping_ratio),
+            'impedance_ramp_time': check('impedance_ramp_time',
+                                         lambda v: _scalar(v, 'impedance_ramp_time', 0.0,
+                                                           maximum=IMPEDANCE_RAMP_TIME_MAX)),
             'force_kp': check('force_kp', lambda v: _vector(v, 6, 'force_kp', 0.0)),
             'force_ki': check('force_ki', lambda v: _vector(v, 6, 'force_ki', 0.0)),
             'integral_limit': check('integral_limit', lambda v: _vector(v, 6, 'integral_limit', 0.0)),
@@ -201,6 +219,8 @@ class ControllerConfig:
                 'setpoint_velocity_time_constant',
                 lambda v: _scalar(v, 'setpoint_velocity_time_constant', 0.0, maximum=1.0)),
             'torque_limits': check('torque_limits', lambda v: _vector(v, 7, 'torque_limits', 0.0, strict=True)),
+            'max_torque_step': check('max_torque_step',
+                                     lambda v: _scalar(v, 'max_torque_step', 0.0, maximum=MAX_TORQUE_STEP_MAX)),
             'length_scale': check('length_scale', lambda v: _scalar(v, 'length_scale', LENGTH_SCALE_RANGE[0],
                                                                     maximum=LENGTH_SCALE_RANGE[1])),
             'metric': check('metric', metric),
@@ -263,6 +283,10 @@ class HybridController:
         self._started = False
         self._filter = None
         self.force = None
+        self._impedance = None              # K_x, D_ζ K₁ (Σ_c axes), ramped: TaskImpedance
+        self._gain_ramps = None             # name -> Ramp of the nullspace gains and torque limits
+        self._posture_ramp = None
+        self._ramping = False
         self._goal_position = None          # raw goal, base frame (None = the reference)
         self._goal_rotation = None
         self._goal_wrench_base = np.zeros(6)
@@ -363,35 +387,109 @@ class HybridController:
         self.force = force
         if 'joint_stiffness' in changed:
             self.robot.set_joint_stiffness(config.joint_stiffness)
-        self._K_x = np.array(config.stiffness)                                   # diagonal, base axes
-        self._zeta = np.broadcast_to(np.asarray(config.damping_ratio, dtype=float), (6,)).copy()
-        self._torque_limits = np.array(config.torque_limits)
-        self._k_ns, self._d_ns = config.nullspace_stiffness, config.nullspace_damping
-        margin, self._k_jl = config.joint_limit_margin, config.joint_limit_gain
-        self._limits_active = margin > 0.0 and self._k_jl > 0.0
-        self._jl_lower = self.robot.lower_limits + margin    # the repulsion starts beyond these
-        self._jl_upper = self.robot.upper_limits - margin
-        self._nullspace_active = self._k_ns > 0.0 or self._d_ns > 0.0 or self._limits_active
+        stiffness_before = self._retarget_gains(config, changed)
         if config.track_setpoint_velocity and not getattr(self, '_track_velocity', False):
             self.damped_twist = np.zeros(6)          # switched on: the feed ramps in from zero
             self._twist_active = False
             self._start_twist_blend(config.force_fade_time)
         self._track_velocity = config.track_setpoint_velocity
         self._twist_time_constant = config.setpoint_velocity_time_constant
-        # the posture in use: nullspace_posture, or (at start, or given empty) the posture at the
-        # first step; a change of the unused one moves nothing
-        posture_setting = () if config.nullspace_posture_at_start else config.nullspace_posture
-        if posture_setting != getattr(self, '_posture_setting', None):
-            self._posture_setting = posture_setting
-            if posture_setting:
-                self._posture = np.array(posture_setting)
-            else:
-                self._posture = None if self._q_bar is None else self._q_bar.copy()   # the posture now
         self._v_max, self._w_max = config.max_linear_speed, config.max_angular_speed
         self._wrench_rate = config.max_wrench_rate
+        self._torque_step = config.max_torque_step
         self._mask = np.array(config.selection_vector, dtype=bool)
         if new_filter is not None or 'force_application_point' in changed:
             self._install_filter(new_filter or old_filter, old_filter, old_mode, config.force_application_point)
+        if stiffness_before is not None:               # changed at once (impedance_ramp_time 0)
+            self._keep_preload(stiffness_before)
+
+    # ------------------------------------------------------------------ ramped impedance
+    def _retarget_gains(self, config, changed):
+        """New targets of the ramped gains (at once before the first step or with
+        impedance_ramp_time 0); the stiffness the law read before when it changed at once in a
+        running task (for :meth:`_keep_preload`), else None."""
+        ramp_time = config.impedance_ramp_time if self._started else 0.0
+        _, R_c = spatial.pose_from_xyzrpy(config.compliant_frame, 'compliant_frame')
+        stiffness_before = None
+        if self._impedance is None:
+            self._impedance = TaskImpedance(config.stiffness, config.damping_ratio, R_c)
+        else:
+            before = self._impedance.stiffness
+            if self._impedance.retarget(config.stiffness, config.damping_ratio, R_c, ramp_time) \
+                    and self._started and not self._impedance.moving:
+                stiffness_before = before
+        gains = {'torque_limits': config.torque_limits, 'nullspace_stiffness': config.nullspace_stiffness,
+                 'nullspace_damping': config.nullspace_damping, 'joint_limit_gain': config.joint_limit_gain,
+                 'joint_limit_margin': config.joint_limit_margin}
+        if self._gain_ramps is None:
+            self._gain_ramps = {name: Ramp(value) for name, value in gains.items()}
+        else:
+            for name, value in gains.items():
+                self._gain_ramps[name].retarget(value, ramp_time)
+        # the posture in use: nullspace_posture, or (at start, or given empty) the posture at the
+        # first step; a change of the unused one moves nothing, a change of the used one is ramped
+        posture_setting = () if config.nullspace_posture_at_start else config.nullspace_posture
+        if posture_setting != getattr(self, '_posture_setting', None):
+            self._posture_setting = posture_setting
+            posture = getattr(self, '_posture', None)
+            target = (np.array(posture_setting) if posture_setting
+                      else None if self._q_bar is None else self._q_bar.copy())   # the posture now
+            if posture is None or target is None or not self._started:
+                self._posture, self._posture_ramp = target, None
+            else:
+                self._posture_ramp = Ramp(posture)
+                self._posture_ramp.retarget(target, ramp_time)
+        self._apply_gains()
+        return stiffness_before
+
+    def _apply_gains(self):
+        """Cache what the law reads from the ramps' current values."""
+        ramps = self._gain_ramps
+        self._torque_limits = ramps['torque_limits'].current
+        self._k_ns = float(ramps['nullspace_stiffness'].current)
+        self._d_ns = float(ramps['nullspace_damping'].current)
+        self._k_jl = float(ramps['joint_limit_gain'].current)
+        margin = float(ramps['joint_limit_margin'].current)
+        self._limits_active = margin > 0.0 and self._k_jl > 0.0
+        self._jl_lower = self.robot.lower_limits + margin    # the repulsion starts beyond these
+        self._jl_upper = self.robot.upper_limits - margin
+        self._nullspace_active = self._k_ns > 0.0 or self._d_ns > 0.0 or self._limits_active
+        if self._posture_ramp is not None:
+            self._posture = self._posture_ramp.current
+        self._ramping = (self._impedance.moving or any(ramp.moving for ramp in ramps.values())
+                         or (self._posture_ramp is not None and self._posture_ramp.moving))
+
+    def _advance_ramps(self, dt):
+        """One period of the ramps (only while one moves)."""
+        before = self._impedance.stiffness
+        if self._impedance.advance(dt):
+            self._keep_preload(before)
+        for ramp in self._gain_ramps.values():
+            ramp.advance(dt)
+        if self._posture_ramp is not None:
+            self._posture_ramp.advance(dt)
+        self._apply_gains()
+
+    def _keep_preload(self, stiffness_before):
+        """The stiffness the law reads changed from ``stiffness_before``: along the force-
+        controlled axes move the setpoint (and the reference with it, so that the filtered goal
+        follows) so that the spring's wrench along them stays (impedance_ramp.preload_shift)."""
+        if not (self._started and self._mask.any()):
+            return
+        R_c = np.asarray(self._filter.compliant_rotation)
+        R6 = np.zeros((6, 6))
+        R6[:3, :3] = R_c
+        R6[3:, 3:] = R_c
+        x_tilde = pose_error(self.tcp_position, self.tcp_rotation, self.setpoint_position, self.setpoint_rotation)
+        delta = preload_shift(stiffness_before, self._impedance.stiffness, x_tilde, R6[:, self._mask])
+        if delta is None:
+            return
+        f = self._filter
+        turn = pin.exp3(delta[3:])
+        self.setpoint_position = self.setpoint_position + delta[:3]
+        self.setpoint_rotation = turn @ self.setpoint_rotation
+        f.set_reference(np.asarray(f.reference_position) + delta[:3], turn @ np.asarray(f.reference_rotation))
+        self._refilter_goal_pose()
 
     def _output_map(self, R_c, o_c, mode):
         """6x6 map of a force-law wrench (Σ_c axes) to the wrench at the TCP in base axes."""
@@ -665,6 +763,8 @@ class HybridController:
             self._setpoint_moved = False
         if self._wrench_moving:
             self._advance_desired_wrench(dt)
+        if self._ramping:                        # gains on their way to a new value
+            self._advance_ramps(dt)
 
         # (4) force law, Eq. 7-9, in Σ_c; output moved to the TCP in base axes
         stale = self._measured_time is None or time - self._measured_time > self.config.ft_timeout
@@ -683,20 +783,25 @@ class HybridController:
         # (3) impedance, Eq. 5-6, D_x from ζ and Λ(q̄) every period, nullspace posture task
         M_inv = robot.M_inv
         Lambda, Lambda_sqrt = cartesian_inertia(J, M_inv)
-        D_x = damping_design(Lambda, self._K_x, self._zeta, Lambda_sqrt)
+        impedance = self._impedance
+        D_x = factorized_damping(Lambda_sqrt, impedance.damping_factor)
         x_tilde = pose_error(p, R, self.setpoint_position, self.setpoint_rotation)   # Eq. 6
         x_dot_d = self._damped_setpoint_twist(dt, time) if self._track_velocity else None
-        tau_ic = impedance_torque(J, x_tilde, J @ theta_dot, self._K_x, D_x, g, x_dot_d)   # Eq. 5
+        tau_ic = impedance_torque(J, x_tilde, J @ theta_dot, impedance.stiffness, D_x, g, x_dot_d)   # Eq. 5
         if self._nullspace_active:
             tau_limits = (joint_limit_torque(q_bar, self._jl_lower, self._jl_upper, self._k_jl)
                           if self._limits_active else None)
             tau_ic += nullspace_torque(J, None, Lambda, q_bar, self._posture, theta_dot,
                                        self._k_ns, self._d_ns, M_inv=M_inv, tau_extra=tau_limits)
 
-        # (5) Eq. 10, clipped, finite
+        # (5) Eq. 10, at most max_torque_step from the last period's torque, clipped, finite
         tau = tau_ic + tau_fc
         if not math.isfinite(float(tau @ tau)):
             return self._fallback('non-finite torque')
+        last, bound = self._last_tau, self._torque_step
+        if bound > 0.0 and last is not None:
+            np.minimum(tau, last + bound, out=tau)
+            np.maximum(tau, last - bound, out=tau)
         limits = self._torque_limits
         np.minimum(tau, limits, out=tau)
         np.maximum(tau, -limits, out=tau)

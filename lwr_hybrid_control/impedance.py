@@ -65,17 +65,25 @@ def damping_design(Lambda, stiffness, damping_ratio, Lambda_sqrt=None):
     D_x is symmetric; it is positive definite for ζ > 0 (both factors are). For Λ = m I and
     K_x = k I it is 2 ζ √(m k) I, the critically damped (ζ = 1) mass-spring value.
     ``Lambda_sqrt`` (A) may be passed when already known (see :func:`cartesian_inertia`).
+    A stiffness diagonal in other axes (the compliant frame's, with ζ per axis of that frame):
+    :func:`factorized_damping` with the factor D_ζ K₁ of lwr_hybrid_control.impedance_ramp.
     """
     A = matrix_sqrt_spd(Lambda) if Lambda_sqrt is None else Lambda_sqrt
     K = np.asarray(stiffness, dtype=float)
     zeta = np.asarray(damping_ratio, dtype=float)
-    if K.ndim == 1:  # diagonal K_x: K₁ = diag(√k), A D_ζ K₁ = A with column j scaled by ζⱼ √kⱼ
-        A_zeta_K1 = A * (zeta * np.sqrt(K))
-    else:
-        K1_matrix = matrix_sqrt_spd(K)
-        A_zeta_K1 = (A * zeta) @ K1_matrix
-    # K₁ D_ζ A = (A D_ζ K₁)ᵀ since A, K₁ symmetric and D_ζ diagonal
-    return A_zeta_K1 + A_zeta_K1.T
+    if K.ndim == 1:  # diagonal K_x: D_ζ K₁ = diag(ζ √k)
+        return factorized_damping(A, zeta * np.sqrt(K))
+    D_zeta = zeta if zeta.ndim == 0 else zeta[:, None]                   # diag(ζ) times a matrix
+    return factorized_damping(A, D_zeta * matrix_sqrt_spd(K))
+
+
+def factorized_damping(Lambda_sqrt, damping_factor):
+    """D_x = A D_ζ K₁ + K₁ D_ζ A of the factorization design [17] from A = Λ^½ and the damping
+    factor S = D_ζ K₁ (6x6, or its diagonal (6,)): K₁ D_ζ A = (A S)ᵀ (A, K₁, D_ζ symmetric).
+    A diagonal S scales column j of A by Sⱼ."""
+    S = damping_factor
+    A_S = Lambda_sqrt * S if S.ndim == 1 else Lambda_sqrt @ S
+    return A_S + A_S.T
 
 
 def impedance_torque(J, x_tilde, x_dot, K_x, D_x, g, x_dot_desired=None):

@@ -522,7 +522,12 @@ def test_good_configure_takes_effect(robot):
     taus, t = run(controller, theta, 100, t0=DT)
     np.testing.assert_allclose(cartesian_wrench(controller, taus[-1])[2], 15.0, atol=1e-6)
     controller.configure({'stiffness': [1500.0, 1500.0, 500.0, 200.0, 200.0, 200.0]})
-    taus, _ = run(controller, theta, 1, t0=t)
+    # ramped over impedance_ramp_time T (0.5 s): one period later K_z = 1500 - 1000 DT / T
+    ramp_time = controller.config.impedance_ramp_time
+    taus, t = run(controller, theta, 1, t0=t)
+    np.testing.assert_allclose(cartesian_wrench(controller, taus[-1])[2], (1500.0 - 1000.0 * DT / ramp_time) * 0.01,
+                               atol=1e-6)
+    taus, _ = run(controller, theta, round(ramp_time / DT), t0=t)
     np.testing.assert_allclose(cartesian_wrench(controller, taus[-1])[2], 5.0, atol=1e-6)
     assert controller.config.stiffness == (1500.0, 1500.0, 500.0, 200.0, 200.0, 200.0)
 
