@@ -159,10 +159,12 @@ def _wrench(controller, tau):
 
 
 def _press(robot, **overrides):
-    """s = z, the setpoint 25 mm above the TCP (a press's preload, Sec. V-C), no force error."""
+    """s = z, the setpoint 25 mm above the TCP (a press's preload, Sec. V-C), no force error; the
+    ramp alone (max_torque_step 0: the bound would spread the set-up's own 12.5 N over periods)."""
     controller = HybridController(robot, ControllerConfig(selection_vector=[0, 0, 1, 0, 0, 0],
                                                           stiffness=PRESS_STIFFNESS, force_ki=[0.0] * 6,
-                                                          track_setpoint_velocity=False, **overrides))
+                                                          track_setpoint_velocity=False, max_torque_step=0.0,
+                                                          **overrides))
     theta = _equilibrium(robot)
     controller.set_measured_wrench(np.zeros(6), 0.0)
     controller.step(theta, np.zeros(7), 0.0)
@@ -202,18 +204,18 @@ def test_with_ramp_time_zero_a_stiffness_change_acts_at_once_but_keeps_the_prelo
 
 
 def test_damping_nullspace_and_torque_limit_changes_are_ramped(robot):
+    """Each change spread over impedance_ramp_time: < 1 Nm per period (old code, the period of the
+    change: 41, 39, 0.3, 8.7 and 33 Nm)."""
     theta = _equilibrium(robot)
-    controller = HybridController(robot, ControllerConfig(torque_limits=[176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0]))
+    controller = HybridController(robot, ControllerConfig(max_torque_step=0.0))      # the ramps alone
     controller.step(theta, np.zeros(7), 0.0)
-    theta_dot = np.array([0.3, -0.2, 0.4, 0.5, -0.3, 0.6, 0.2])      # a moving arm: the damper pulls
-    controller.step(theta, theta_dot, DT)
-    changes = [{'damping_ratio': 2.0}, {'nullspace_damping': 30.0}, {'nullspace_stiffness': 300.0},
-               {'torque_limits': [5.0] * 7}, {'nullspace_posture_at_start': False, 'nullspace_posture': list(START + 0.2)}]
+    theta_dot = np.array([0.3, -0.2, 0.4, 0.5, -0.3, 0.6, 0.2])      # a moving arm: the dampers pull
+    previous = controller.step(theta, theta_dot, DT)
+    changes = [{'damping_ratio': 2.0}, {'nullspace_damping': 30.0}, {'nullspace_posture_at_start': False, 'nullspace_posture': list(START + 0.2)},
+               {'nullspace_stiffness': 300.0}, {'torque_limits': [5.0] * 7}]
     t = DT
     for change in changes:
         controller.configure(change)
-        previous = controller.step(theta, theta_dot, t + DT)
-        t += DT
         steps = []
         for _ in range(520):
             t += DT

@@ -83,16 +83,12 @@ def test_stiffness_and_damping_changes_while_pressing_hold_the_press(ros_context
 
 
 # --------------------------------------------------------------------------- (b) while moving
-def _path_system(context, fast_goals, **controller):
-    """Free-motion set-up (Sec. V-A): the Table I path from S; ``fast_goals``: goals at the control
-    rate (the simulator's clock every period), else the trajectory node's 100 Hz."""
-    sim = {'initial_tcp_pose': list(START) + _rpy(ex.ORIENTATION_FREE)}
+def _path_system(context, **controller):
+    """Free-motion set-up (Sec. V-A): the Table I path from S, the trajectory node's goals."""
     trajectory = {'segment_duration': ex.SEGMENT_DURATION, 'start_delay': 0.5,
                   'orientation': [float(v) for v in ex.ORIENTATION_FREE]}
-    if fast_goals:
-        sim['clock_period'] = 0.0
-        trajectory['rate'] = 1000.0
-    return System(context, sim=sim, controller=controller, trajectory=trajectory,
+    return System(context, sim={'initial_tcp_pose': list(START) + _rpy(ex.ORIENTATION_FREE)},
+                  controller=controller, trajectory=trajectory,
                   record={'/motor_torques': Float64MultiArray, '/controller/filtered_pose': PoseStamped})
 
 
@@ -101,9 +97,10 @@ CHANGES_ON_THE_PATH = [(1.5, {'stiffness': [1500.0, 1500.0, 500.0, 200.0, 200.0,
 
 
 def test_stiffness_and_damping_changes_along_the_path_make_no_torque_step(ros_context):
-    """Default parameters, goals at 100 Hz: no torque step above 1 Nm anywhere (old code: 9 Nm at
-    the damping change, and 2.5 Nm steps from the 100 Hz goals), and the path is still tracked."""
-    system = _path_system(ros_context, fast_goals=False)
+    """Default parameters, the trajectory node's goals at 100 Hz: no torque step above 1 Nm anywhere
+    (old code: 3.5 Nm; the 100 Hz goal bursts step the torque by up to 2.5 Nm at ζ 0.7, more at
+    ζ 2.0, which max_torque_step now clips), and the path is still tracked."""
+    system = _path_system(ros_context)
     try:
         system.run_until(1.0, wall_timeout=WALL_TIMEOUT)
         times, tcp = _run_with_changes(system, 4.6, CHANGES_ON_THE_PATH,
@@ -124,7 +121,9 @@ def test_gain_changes_along_the_path_are_ramped_without_the_torque_bound(ros_con
     """The ramp alone (max_torque_step 0), the Table I path's goals sent once per control period by
     the test itself (the trajectory node's timer, 100 Hz or 1 kHz on simulated time, sends them in
     bursts that step the damper's velocity feed, 1.5-2.5 Nm): around each change the torque moves
-    by less than 1 Nm per period (old code: 6-9 Nm in the period of the change)."""
+    by less than 0.1 Nm per period (old code: 0.44, 1.1, 0.51 and 0.21 Nm in the period of the
+    changes). The bound: the stream's own steps here are 0.02 Nm, the ramp's share ΔK x̃ dt / T and
+    ΔD_x ẋ dt / T is ~0.01 Nm (measured: 0.011 Nm); 0.1 Nm leaves a margin of 5 over both."""
     system = System(ros_context, sim={'initial_tcp_pose': list(START) + _rpy(ex.ORIENTATION_FREE),
                                       'clock_period': 0.0},
                     controller={'max_torque_step': 0.0}, record={'/motor_torques': Float64MultiArray})
@@ -142,7 +141,7 @@ def test_gain_changes_along_the_path_are_ramped_without_the_torque_bound(ros_con
         _, background = _torque_steps(system, 1.0, CHANGES_ON_THE_PATH[0][0] - 0.01)
         for t_change, _ in CHANGES_ON_THE_PATH:
             _, steps = _torque_steps(system, t_change - 0.005, t_change + 0.05)
-            assert steps.max() <= TORQUE_STEP, (t_change, background.max())
+            assert steps.max() <= 0.1, (t_change, background.max())
     finally:
         system.close()
 
