@@ -287,6 +287,9 @@ class HybridController:
         self._gain_ramps = None             # name -> Ramp of the nullspace gains and torque limits
         self._posture_ramp = None
         self._ramping = False
+        self._reference_moved = False       # the setpoint's preload shifts not yet in the reference
+        self._reference_shift, self._reference_turn = np.zeros(3), np.eye(3)
+        self._force_axes6 = np.zeros((6, 0))
         self._goal_position = None          # raw goal, base frame (None = the reference)
         self._goal_rotation = None
         self._goal_wrench_base = np.zeros(6)
@@ -369,6 +372,8 @@ class HybridController:
 
     def _commit(self, config, changed):
         """Install a validated config; only the parts depending on ``changed`` are rebuilt."""
+        if self._started:
+            self._move_reference_with_preload()      # the old task's reference, before any change
         task_fields = {'selection_vector', 'compliant_frame', 'length_scale', 'metric'}
         new_filter = self._build_filter(config) if changed & task_fields or self._filter is None else None
         force_fields = {'force_kp', 'force_ki', 'integral_limit', 'anti_windup', 'force_fade_time'}
@@ -400,6 +405,9 @@ class HybridController:
         self._mask = np.array(config.selection_vector, dtype=bool)
         if new_filter is not None or 'force_application_point' in changed:
             self._install_filter(new_filter or old_filter, old_filter, old_mode, config.force_application_point)
+        R6 = np.zeros((6, 6))                           # Σ_c's force-controlled axes, base axes
+        R6[:3, :3] = R6[3:, 3:] = self._filter.compliant_rotation
+        self._force_axes6 = R6[:, self._mask]
         if stiffness_before is not None:               # changed at once (impedance_ramp_time 0)
             self._keep_preload(stiffness_before)
 
@@ -461,34 +469,58 @@ class HybridController:
 
     def _advance_ramps(self, dt):
         """One period of the ramps (only while one moves)."""
-        before = self._impedance.stiffness
-        if self._impedance.advance(dt):
+        impedance = self._impedance
+        before = impedance.stiffness
+        if impedance.advance(dt):
             self._keep_preload(before)
+        moved = False
         for ramp in self._gain_ramps.values():
-            ramp.advance(dt)
+            moved |= ramp.advance(dt)
         if self._posture_ramp is not None:
-            self._posture_ramp.advance(dt)
-        self._apply_gains()
+            moved |= self._posture_ramp.advance(dt)
+        if moved:
+            self._apply_gains()
+        else:                                          # only K_x / D_x moved (or nothing, dt = 0)
+            self._ramping = (impedance.moving or any(ramp.moving for ramp in self._gain_ramps.values())
+                             or (self._posture_ramp is not None and self._posture_ramp.moving))
+        if not self._ramping:
+            self._move_reference_with_preload()
 
     def _keep_preload(self, stiffness_before):
         """The stiffness the law reads changed from ``stiffness_before``: along the force-
-        controlled axes move the setpoint (and the reference with it, so that the filtered goal
-        follows) so that the spring's wrench along them stays (impedance_ramp.preload_shift)."""
+        controlled axes move the setpoint and the filtered goal with it so that the spring's
+        wrench along them stays (impedance_ramp.preload_shift). The task's reference follows
+        once the ramp ends, or before the goal is filtered again (set_reference rebuilds the
+        filter's projectors: ~0.1 ms, too much for every period of a ramp); along a force-
+        controlled axis the filtered goal is the reference, so it moves by the same shift."""
         if not (self._started and self._mask.any()):
             return
-        R_c = np.asarray(self._filter.compliant_rotation)
-        R6 = np.zeros((6, 6))
-        R6[:3, :3] = R_c
-        R6[3:, 3:] = R_c
         x_tilde = pose_error(self.tcp_position, self.tcp_rotation, self.setpoint_position, self.setpoint_rotation)
-        delta = preload_shift(stiffness_before, self._impedance.stiffness, x_tilde, R6[:, self._mask])
+        delta = preload_shift(stiffness_before, self._impedance.stiffness, x_tilde, self._force_axes6)
         if delta is None:
             return
+        shift, angle = delta[:3], delta[3:]
+        self.setpoint_position = self.setpoint_position + shift
+        self.filtered_goal_position = self.filtered_goal_position + shift
+        self._reference_shift += shift
+        if angle.any():
+            turn = pin.exp3(angle)
+            self.setpoint_rotation = turn @ self.setpoint_rotation
+            self.filtered_goal_rotation = turn @ self.filtered_goal_rotation
+            self._reference_turn = turn @ self._reference_turn
+        self._reference_moved = True
+        if not self._ramping:                          # a change at once: no ramp to wait for
+            self._move_reference_with_preload()
+
+    def _move_reference_with_preload(self):
+        """The task's reference moved by the setpoint's preload shifts so far."""
+        if not self._reference_moved:
+            return
+        self._reference_moved = False
         f = self._filter
-        turn = pin.exp3(delta[3:])
-        self.setpoint_position = self.setpoint_position + delta[:3]
-        self.setpoint_rotation = turn @ self.setpoint_rotation
-        f.set_reference(np.asarray(f.reference_position) + delta[:3], turn @ np.asarray(f.reference_rotation))
+        f.set_reference(np.asarray(f.reference_position) + self._reference_shift,
+                        self._reference_turn @ np.asarray(f.reference_rotation))
+        self._reference_shift, self._reference_turn = np.zeros(3), np.eye(3)
         self._refilter_goal_pose()
 
     def _output_map(self, R_c, o_c, mode):
@@ -586,6 +618,7 @@ class HybridController:
         self._measured_time = t
 
     def _refilter_goal_pose(self):
+        self._move_reference_with_preload()         # a preload shift of the ramp first
         f = self._filter
         if self._goal_position is None:
             p, R = np.array(f.reference_position), np.array(f.reference_rotation)

@@ -89,6 +89,9 @@ class RotationRamp(Ramp):
         return pin.exp3(fraction * self._axis_angle) @ self._start
 
 
+_I3 = np.eye(3)
+
+
 def _in_axes(R, diagonal):
     """blockdiag(R diag(d_t) Rᵀ, R diag(d_r) Rᵀ) of a 6-vector ``diagonal``."""
     M = np.zeros((6, 6))
@@ -136,14 +139,10 @@ class TaskImpedance:
     def _update(self):
         k, zeta, R = self.k.current, self.zeta.current, self.rotation.current
         factor = zeta * np.sqrt(k)                                  # D_ζ K₁ in Σc's axes
-        if np.array_equal(R, np.eye(3)) and np.array_equal(self.rotation.target, np.eye(3)):
-            self.stiffness, self.damping_factor = k, factor            # the base-axes diagonal
-        else:
+        if self.rotation.moving or not np.array_equal(R, _I3):
             self.stiffness, self.damping_factor = _in_axes(R, k), _in_axes(R, factor)
-
-
-def _times(K, v):
-    return K * v if K.ndim == 1 else K @ v
+        else:                                                        # Σc = base: the diagonals
+            self.stiffness, self.damping_factor = k, factor
 
 
 def preload_shift(K_old, K_new, x_tilde, axes):
@@ -163,18 +162,33 @@ def preload_shift(K_old, K_new, x_tilde, axes):
     For rotations the shift is first order in x̃ (applied per period of a ramp: its steps are
     small).
     """
-    if axes.shape[1] == 0:
+    m = axes.shape[1]
+    if m == 0:
         return None
-    KE = np.column_stack([_times(K_new, axes[:, j]) for j in range(axes.shape[1])])
-    M = axes.T @ KE
-    rhs = axes.T @ (_times(K_new, x_tilde) - _times(K_old, x_tilde))
-    keep = np.diag(M) > 1e-9 * max(1.0, float(np.max(np.abs(M))))
-    if not keep.any():
-        return None
-    delta_E = np.zeros(axes.shape[1])
-    try:
-        delta_E[keep] = np.linalg.solve(M[np.ix_(keep, keep)], rhs[keep])
-    except np.linalg.LinAlgError:
-        return None
-    delta = axes @ delta_E
+    if K_new.ndim == 1:
+        KE = K_new[:, None] * axes
+        change = (K_new - K_old) * x_tilde if K_old.ndim == 1 else K_new * x_tilde - K_old @ x_tilde
+        scale = float(K_new.max())
+    else:
+        KE = K_new @ axes
+        change = K_new @ x_tilde - (K_old * x_tilde if K_old.ndim == 1 else K_old @ x_tilde)
+        scale = float(np.abs(K_new).max())
+    floor = 1e-9 * max(1.0, scale)                  # a stiffness this small along an axis is none
+    if m == 1:                                       # one force axis (the common case)
+        e = axes[:, 0]
+        k = float(e @ KE[:, 0])
+        if not k > floor:
+            return None
+        delta = e * (float(e @ change) / k)
+    else:
+        M = axes.T @ KE                              # Eᵀ K_new E, m x m
+        keep = M.diagonal() > floor
+        if not keep.any():
+            return None
+        delta_E = np.zeros(m)
+        try:
+            delta_E[keep] = np.linalg.solve(M[np.ix_(keep, keep)], (axes.T @ change)[keep])
+        except np.linalg.LinAlgError:
+            return None
+        delta = axes @ delta_E
     return delta if math.isfinite(float(delta @ delta)) else None
