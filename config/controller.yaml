@@ -138,16 +138,18 @@ controller:
     # (176, 176, 100, 100, 100, 38, 38); lower values are allowed, higher ones refused.
     torque_limits: [176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0]
     # Largest change of any motor torque from one control period to the next [Nm per period]
-    # (delta_tau_max of Mayr's and Franka's impedance controllers, 1 Nm there too): the commanded
-    # torque moves at most this far toward the law's value each period, before the torque limits.
-    # The ramps above keep gain changes far below it; this bounds what no ramp covers (e.g.
-    # joint_stiffness, track_setpoint_velocity switched off while moving, a task switch), so that
-    # no parameter change of any kind steps the torque by more. Measured (short experiments): in
-    # free motion the 100 Hz goals step the torque by up to 2.5 Nm (tracking RMSE 3.8 -> 3.9 mm
-    # with the bound), at first contact in force-z by up to 16 Nm (peak impact force on the 10 ms
-    # average 30.9 -> 35.2 N with the bound); all of Sec. V's bands hold. 0 = no bound.
-    # Not in the paper. Range [0, 176] Nm.
-    max_torque_step: 1.0
+    # (delta_tau_max of Mayr's and Franka's impedance controllers): the commanded torque moves at
+    # most this far toward the law's value each period, before the torque limits. The ramps above
+    # keep gain changes far below it (< 0.02 Nm per period measured); this bounds what no ramp
+    # covers (joint_stiffness, track_setpoint_velocity switched off while moving, a task switch, a
+    # goal that jumps), so that no parameter change of any kind steps the torque by more. It also
+    # clips what is no parameter change. Measured in the short experiments (no bound -> 2 Nm): the
+    # 100 Hz goals step the torque by up to 2.6 Nm in free motion and in the filter experiments
+    # (filter-z deviation 1.7 -> 1.8 mm), the first contact of force-z by up to 16 Nm (peak impact
+    # on the 10 ms average 30.9 -> 33.9 N); every band of Sec. V holds. 1 Nm (Franka's value) moved
+    # filter-z's deviation to 2.2 mm, out of its 2 mm band, as long as the 100 Hz goals arrive in
+    # bursts. 0 = no bound. Not in the paper. Range [0, 176] Nm.
+    max_torque_step: 2.0
     # Joint stiffness K [Nm/rad] the controller assumes for the auxiliary link position
     # q_bar = theta - K^-1 g(q_bar) (Sec. II-B, [17]). Must match the plant: these are the values of
     # the simulator (config/sim.yaml joint_stiffness), not published LWR4 data.

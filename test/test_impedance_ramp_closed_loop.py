@@ -96,17 +96,20 @@ CHANGES_ON_THE_PATH = [(1.5, {'stiffness': [1500.0, 1500.0, 500.0, 200.0, 200.0,
                        (2.3, {'stiffness': STIFF_Z}), (3.1, {'damping_ratio': 2.0}), (3.9, {'damping_ratio': 0.7})]
 
 
-def test_stiffness_and_damping_changes_along_the_path_make_no_torque_step(ros_context):
-    """Default parameters, the trajectory node's goals at 100 Hz: no torque step above 1 Nm anywhere
-    (old code: 3.5 Nm; the 100 Hz goal bursts step the torque by up to 2.5 Nm at ζ 0.7, more at
-    ζ 2.0, which max_torque_step now clips), and the path is still tracked."""
+def test_stiffness_and_damping_changes_along_the_path_stay_within_the_torque_step_bound(ros_context):
+    """Default parameters, the trajectory node's goals at 100 Hz: no torque step above
+    max_torque_step anywhere (old code: 3.5 Nm; the 100 Hz goal bursts alone step the torque by up
+    to 2.5 Nm at ζ 0.7 and more at ζ 2.0, issue 17 point 7), and the path is still tracked. The
+    ramps' own share is the next test's."""
     system = _path_system(ros_context)
+    bound = system.controller._core.config.max_torque_step
+    assert 0.0 < bound <= 2.0
     try:
         system.run_until(1.0, wall_timeout=WALL_TIMEOUT)
         times, tcp = _run_with_changes(system, 4.6, CHANGES_ON_THE_PATH,
                                        lambda: np.array(system.sim.physics.tcp_pose()[0]), dt=0.005)
         _, steps = _torque_steps(system, 1.0)
-        assert steps.max() <= TORQUE_STEP + 1e-9
+        assert steps.max() <= bound + 1e-9
         filtered = system.messages('/controller/filtered_pose')
         ft = np.array([t for t, _ in filtered])
         fp = np.array([[m.pose.position.x, m.pose.position.y, m.pose.position.z] for _, m in filtered])
@@ -181,8 +184,10 @@ def test_a_20_degree_plate_pressed_along_its_normal_with_the_stiffness_in_the_co
         assert abs(normal_force.mean() - 10.0) <= 0.2
         assert in_plane.max() <= 0.002
         # 5 cm along the plate (goal in Σc), then at rest again
-        R_c = spatial.rpy_to_matrix([0.0, TILT, 0.0])
-        p_c = R_c.T @ (core.filtered_goal_position - 0.0) + [0.05, 0.0, 0.0]
+        task = core.kinestatic_filter                  # Σc as the controller placed it
+        R_c, o_c = np.asarray(task.compliant_rotation), np.asarray(task.compliant_position)
+        np.testing.assert_allclose(R_c, spatial.rpy_to_matrix([0.0, TILT, 0.0]), atol=1e-15)
+        p_c = R_c.T @ (core.filtered_goal_position - o_c) + [0.05, 0.0, 0.0]
         quaternion = spatial.matrix_to_quaternion(R_c.T @ core.tcp_rotation)
         start = np.array(system.sim.physics.tcp_pose()[0])
         system.publish_goal_pose(list(p_c), list(quaternion), 'compliant_frame')
