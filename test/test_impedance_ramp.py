@@ -211,7 +211,8 @@ def test_damping_nullspace_and_torque_limit_changes_are_ramped(robot):
     controller.step(theta, np.zeros(7), 0.0)
     theta_dot = np.array([0.3, -0.2, 0.4, 0.5, -0.3, 0.6, 0.2])      # a moving arm: the dampers pull
     previous = controller.step(theta, theta_dot, DT)
-    changes = [{'damping_ratio': 2.0}, {'nullspace_damping': 30.0}, {'nullspace_posture_at_start': False, 'nullspace_posture': list(START + 0.2)},
+    changes = [{'damping_ratio': 2.0}, {'nullspace_damping': 30.0},
+               {'nullspace_posture_at_start': False, 'nullspace_posture': list(START + 0.2)},
                {'nullspace_stiffness': 300.0}, {'torque_limits': [5.0] * 7}]
     t = DT
     for change in changes:
