@@ -9,12 +9,26 @@ controller:
     # Selection vector s, order [x, y, z, rx, ry, rz] of the compliant frame; 1 = force/torque-
     # controlled axis, 0 = motion axis. Default: pure motion (no force-controlled axis).
     selection_vector: [0, 0, 0, 0, 0, 0]
-    # Pose of the compliant frame Sigma_c in lwr_base_link: x y z [m], roll pitch yaw [rad]
-    # (REP-103 fixed axes). Default: the base frame, in which the paper states all its values
-    # (Sec. V-A). Goal, filtered and measured wrenches are taken about the origin o_c: for torque-
-    # controlled axes place o_c at the contact/task point (Fig. 1), since a moment about a distant
-    # o_c contains the lever arm (p_contact - o_c) x f of the contact force.
+    # Pose of the compliant frame Sigma_c: x y z [m], roll pitch yaw [rad] (REP-103 fixed axes), in
+    # the frame compliant_frame_reference names (default: relative to the TCP where the task
+    # starts, base axes; all zeros = Sigma_c at the task point with the base's axes, in which the
+    # paper states its values, Sec. V-A). Goal, filtered and measured wrenches are taken about the
+    # origin o_c: for torque-controlled axes o_c belongs at the contact/task point (Fig. 1), since a
+    # moment about a distant o_c contains the lever arm (p_contact - o_c) x f of the contact force.
     compliant_frame: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    # What compliant_frame is given in (docs/transitions.md, "Task switches and where the compliant
+    # frame sits"):
+    #   task_start - the task-start frame: the base's axes, its origin at the task's reference point,
+    #                the TCP where the task starts (the first control period and every task change).
+    #                All zeros: Sigma_c at the task point, axes parallel to the base, as the paper's
+    #                Fig. 1 places it; goals in base axes keep their meaning, and a rotation of the
+    #                goal turns the tool about the TCP.
+    #   base       - lwr_base_link: compliant_frame is the fixed pose of Sigma_c in the base frame. A
+    #                rotation of the goal is then a rotation about an axis through o_c: at the TCP it
+    #                carries a translation (o_c - p) x w, filtered along force axes with the rotation
+    #                (o_c at the base origin: 0.1 rad about y moves the consistent goal 40 mm along z).
+    # Not in the paper (its values are stated in the base frame, Sec. V-A).
+    compliant_frame_reference: task_start
     # Length p of the pseudo-twists/pseudo-wrenches (Eq. 16), m: rotations are scaled by p and
     # moments by 1/p before filtering. 1 m = no rescaling.
     length_scale: 1.0

@@ -87,7 +87,11 @@ _PARAMETERS = {
                          '6 entries of 0/1, order x y z rx ry rz of the compliant frame; '
                          '1 = force/torque-controlled (paper Sec. IV-A)', None),
     'compliant_frame': (ParameterType.PARAMETER_DOUBLE_ARRAY,
-                        'pose of the compliant frame in lwr_base_link: x y z [m] roll pitch yaw [rad]', None),
+                        'pose of the compliant frame, x y z [m] roll pitch yaw [rad], in the frame '
+                        'compliant_frame_reference names', None),
+    'compliant_frame_reference': (ParameterType.PARAMETER_STRING,
+                                  "what compliant_frame is given in: 'task_start' (base axes at the TCP where the "
+                                  "task starts) or 'base' (lwr_base_link)", None),
     'stiffness': (ParameterType.PARAMETER_DOUBLE_ARRAY,
                   'Cartesian stiffness K_x diagonal in the axes of compliant_frame, at the TCP: '
                   '3 x N/m, 3 x Nm/rad (Table II)', None),
@@ -241,7 +245,7 @@ class ControllerNode(Node):
                 (self._measured_pub, self._wrench_msgs['measured'], fill_wrench, 'measured_wrench_compliant'))]
         self.get_logger().info(
             f'controller ready: selection_vector={list(config.selection_vector)}, '
-            f'compliant_frame={list(config.compliant_frame)}')
+            f'compliant_frame={list(config.compliant_frame)} ({config.compliant_frame_reference})')
 
     def _guarded(self, topic, callback):
         """``callback`` with any exception logged instead of raised: an exception escaping a
@@ -312,8 +316,10 @@ class ControllerNode(Node):
         if frame is not None:
             distance = math.hypot(*frame[:3])
             if distance > self._reach:
+                reference = values.get('compliant_frame_reference', self._core.config.compliant_frame_reference)
+                origin = BASE_FRAME if reference == 'base' else 'the TCP where the task starts'
                 raise ValueError(f'compliant_frame origin {frame[:3].tolist()} is {distance:g} m from '
-                                 f"{BASE_FRAME}, beyond the arm's reach ({self._reach:.4g} m)")
+                                 f"{origin}, beyond the arm's reach ({self._reach:.4g} m)")
             if np.any(np.abs(frame[3:]) > 2.0 * math.pi):
                 raise ValueError(f'compliant_frame angles must be within +-2 pi rad, got {frame[3:].tolist()}')
         stiffness = finite('joint_stiffness', 7)

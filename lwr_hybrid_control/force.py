@@ -67,13 +67,23 @@ class ForceController:
         self._frozen = False
         self._rebase_target = None
 
-    def rebase(self, wrench_transform):
+    def rebase(self, wrench_transform, offset=None):
         """The compliant frame changed: ``wrench_transform`` (6x6) maps wrenches in the old Σ_c
         coordinates (about the old origin) to the new ones. The next step re-initialises the
-        integral so that the output is the same physical wrench as the last one."""
+        integral so that the output is the same physical wrench as the last one, plus ``offset``
+        (6, new coordinates: a wrench the output takes over at a task hand-over, e.g. the spring
+        preload the setpoint released)."""
         G = np.asarray(wrench_transform, dtype=float)
         base = self.output if self._rebase_target is None else self._rebase_target
-        self._rebase_target = G @ base
+        self._rebase_target = G @ base if offset is None else G @ base + offset
+
+    def add_to_output(self, delta):
+        """Shift the output by ``delta`` (6, Σ_c) from the next step on (through the integral): a
+        feed-forward the caller knows, e.g. the press ramp after a task hand-over."""
+        if self._rebase_target is not None:
+            self._rebase_target = self._rebase_target + delta
+        self.integral += delta
+        self.output = self.output + delta
 
     # ----------------------------------------------------------------------------------------
     def step(self, measured, desired, mask, dt, freeze=False):

@@ -44,6 +44,8 @@ from .impedance import (cartesian_inertia, factorized_damping, impedance_torque,
 from .impedance_ramp import Ramp, TaskImpedance, preload_shift
 from .joint_elasticity import joint_stiffness_problem
 from .kinestatic import LENGTH_SCALE_RANGE, KinestaticFilter, validate_selection_vector
+from .task_transition import (check_compliant_frame_reference, compliant_frame_pose, entering_axes, hand_over,
+                              PressRamp, same_task)
 
 #: dt used for rate limits and integration is clamped to this (a stalled loop must not jump), s.
 MAX_STEP_DT = 0.02
@@ -112,6 +114,7 @@ class ControllerConfig:
     """
     selection_vector: list = _from_yaml('selection_vector')
     compliant_frame: list = _from_yaml('compliant_frame')
+    compliant_frame_reference: str = _from_yaml('compliant_frame_reference')
     stiffness: list = _from_yaml('stiffness')
     damping_ratio: float = _from_yaml('damping_ratio')
     impedance_ramp_time: float = _from_yaml('impedance_ramp_time')
@@ -195,6 +198,7 @@ class ControllerConfig:
         values = {
             'selection_vector': check('selection_vector', selection),
             'compliant_frame': check('compliant_frame', compliant_frame),
+            'compliant_frame_reference': check('compliant_frame_reference', check_compliant_frame_reference),
             'stiffness': check('stiffness', lambda v: _vector(v, 6, 'stiffness', 0.0)),
             'damping_ratio': check('damping_ratio', damping_ratio),
             'impedance_ramp_time': check('impedance_ramp_time',
@@ -257,23 +261,6 @@ def _quaternion(R):
     return -q if q[3] < 0.0 else q
 
 
-def _force_axes(task_filter, part):
-    """Base-frame unit vectors of the force-controlled (``part`` = slice(0, 3)) or torque-
-    controlled (slice(3, 6)) axes of the compliant frame of ``task_filter``, as columns."""
-    selected = np.asarray(task_filter.selection_vector)[part].astype(bool)
-    return np.asarray(task_filter.compliant_rotation)[:, selected]
-
-
-def _common_projector(A, B, tolerance=1e-9):
-    """Orthogonal projector (3x3) onto the intersection of the spans of the orthonormal columns
-    of ``A`` and ``B`` (the principal directions with cosine 1)."""
-    if A.shape[1] == 0 or B.shape[1] == 0:
-        return np.zeros((3, 3))
-    U, cosines, _ = np.linalg.svd(A.T @ B)
-    common = A @ U[:, :cosines.size][:, cosines > 1.0 - tolerance]
-    return common @ common.T
-
-
 class HybridController:
     """The controller core the ROS node wraps (see the module docstring for one period)."""
 
@@ -282,6 +269,8 @@ class HybridController:
         self.config = None
         self._started = False
         self._filter = None
+        self._task_start = None             # reference point of the task (None before the first period)
+        self._press_ramp = None             # feed-forward of F_d's ramp after a hand-over (PressRamp)
         self.force = None
         self._impedance = None              # K_x, D_ζ K₁ (Σ_c axes), ramped: TaskImpedance
         self._gain_ramps = None             # name -> Ramp of the nullspace gains and torque limits
@@ -345,8 +334,10 @@ class HybridController:
                              f'smallest joint range ({half_range:g} rad, URDF)')
         return config
 
-    def _build_filter(self, config):
-        p_c, R_c = spatial.pose_from_xyzrpy(config.compliant_frame, 'compliant_frame')
+    def _build_filter(self, config, task_start=None):
+        """The filters of ``config``'s task; Σ_c placed by ``compliant_frame_reference`` (with
+        'task_start', at ``task_start``: the reference point of the task)."""
+        p_c, R_c = compliant_frame_pose(config.compliant_frame, config.compliant_frame_reference, task_start)
         try:
             return KinestaticFilter(config.selection_vector, p_c, R_c, config.length_scale, config.metric)
         except ValueError as error:
@@ -356,10 +347,11 @@ class HybridController:
         """Apply parameter ``changes`` (dict name -> value) atomically.
 
         Everything is validated first; on ValueError (message naming the field) nothing changes.
-        Cached matrices are rebuilt only for what changed. A change of the selection vector or of
-        the compliant frame (or of length_scale/metric) rebuilds the filters and re-anchors the
-        reference at the current TCP pose; the setpoint and the desired wrench keep moving
-        continuously (rate-limited) and the force law makes the switch bumpless.
+        Cached matrices are rebuilt only for what changed. A change of the task (selection vector,
+        compliant frame and its reference, length_scale, metric) is a hand-over
+        (:mod:`task_transition`): the new task starts from the robot's pose, setpoint spring,
+        force-law output and measured wrench of this instant, without a torque step; a change
+        that leaves the filters the same moves nothing.
         """
         if not isinstance(changes, dict):
             raise ValueError(f'configure expects a dict of parameter changes, got {type(changes).__name__}')
@@ -374,8 +366,9 @@ class HybridController:
         """Install a validated config; only the parts depending on ``changed`` are rebuilt."""
         if self._started:
             self._move_reference_with_preload()      # the old task's reference, before any change
-        task_fields = {'selection_vector', 'compliant_frame', 'length_scale', 'metric'}
-        new_filter = self._build_filter(config) if changed & task_fields or self._filter is None else None
+        task_fields = {'selection_vector', 'compliant_frame', 'compliant_frame_reference', 'length_scale', 'metric'}
+        new_filter = (self._build_filter(config, self._task_start) if changed & task_fields or self._filter is None
+                      else None)
         force_fields = {'force_kp', 'force_ki', 'integral_limit', 'anti_windup', 'force_fade_time'}
         if self.force is None:
             force = ForceController(config.force_kp, config.force_ki, config.integral_limit,
@@ -533,47 +526,58 @@ class HybridController:
         return T
 
     def _install_filter(self, new_filter, old_filter, old_mode, new_mode):
-        """Switch to new filters (and/or force application point) without a torque step."""
+        """Switch to new filters (and/or force application point) without a torque step: a hand-
+        over (:func:`task_transition.hand_over`) unless the task stays the same."""
+        handover = None
         if old_filter is not None and self._started:
-            # the force law keeps applying the same physical wrench at the TCP
+            same = new_filter is old_filter or same_task(old_filter, new_filter)
+            if not same:
+                handover = hand_over(old_filter, new_filter, self.tcp_position, self.tcp_rotation,
+                                     self.setpoint_position, self.setpoint_rotation, self._impedance.stiffness,
+                                     self._measured_at_tcp(old_filter))
+                self._task_start = handover.reference_position
+                if self.config.compliant_frame_reference == 'task_start':     # Σ_c at the new task point
+                    new_filter = self._build_filter(self.config, self._task_start)
+            # the force law keeps applying the same physical wrench at the TCP, plus the spring
+            # preload the setpoint no longer holds (hand-over)
             T_old = self._output_map(self._R_c, self._o_c, old_mode)
             T_new = self._output_map(new_filter.compliant_rotation, new_filter.compliant_position, new_mode)
-            if not np.array_equal(T_old, T_new):
-                self.force.rebase(np.linalg.solve(T_new, T_old))
-            # the desired wrench (a goal: about o_c) stays the same physical wrench
+            released = None if handover is None else handover.released_spring_wrench
+            if released is not None and not released.any():
+                released = None
+            if released is not None or not np.array_equal(T_old, T_new):
+                self.force.rebase(np.linalg.solve(T_new, T_old),
+                                  None if released is None else np.linalg.solve(T_new, released))
+            # the desired wrench (a goal: about o_c) stays the same physical wrench; along an axis
+            # that becomes force-controlled it starts at the measured wrench (the press it had)
             G_old_to_new = new_filter.compliant_from_base(old_filter.base_from_compliant(np.eye(6)))
             self.desired_wrench = G_old_to_new @ self.desired_wrench
+            if handover is not None:
+                self._press_ramp = None
+                entering = entering_axes(old_filter, new_filter)
+                if entering.any() and not self.ft_stale and self._measured_sensor is not None:
+                    measured = G_old_to_new @ self.measured_wrench_compliant
+                    self.desired_wrench[entering] = measured[entering]
+                    self._wrench_moving = True
+                    self._press_ramp = PressRamp(entering, self.desired_wrench)
         self._filter = new_filter
         self._R_c = np.array(new_filter.compliant_rotation)
         self._o_c = np.array(new_filter.compliant_position)
         self._compliant_is_base = bool(np.array_equal(self._R_c, np.eye(3)))
         self._force_about_origin = new_mode == 'compliant_origin'
-        if self._started:
-            self._start_twist_blend(self.config.force_fade_time)
-            # re-anchor the task at the current TCP pose (no jump: the setpoint is continuous),
-            # except along the directions force-controlled before and after the change
-            self._filter.set_reference(*self._reanchor_pose(old_filter, new_filter))
-            self._refilter_goal_pose()
-            self._refilter_goal_wrench()
-
-    def _reanchor_pose(self, old_filter, new_filter):
-        """The new task's reference: the TCP pose, but along the directions that are force-
-        (torque-) controlled in both the old and the new task it keeps the setpoint's offset.
-
-        Along a force-controlled axis the filtered goal is the reference, and in contact the
-        setpoint x_d sits off the TCP: its spring K_x (x_d - x) is part of the press the PI loop
-        balances (12.5 N at 500 N/m, 2.5 cm above the plate, Sec. V-C). Anchored at the TCP, x_d
-        slid onto the TCP, the preload vanished and the contact force rose by it (10 -> 20.9 N)
-        until the integrator caught up (~1 s). A motion axis turning into a force axis anchors at
-        the TCP: the robot stays where it is."""
-        p, R = self.tcp_position, self.tcp_rotation
-        if old_filter is None:
-            return p, R
-        keep_t, keep_r = (_common_projector(_force_axes(old_filter, part), _force_axes(new_filter, part))
-                          for part in (slice(0, 3), slice(3, 6)))
-        position = p + keep_t @ (self.setpoint_position - p)
-        rotation = pin.exp3(keep_r @ pin.log3(self.setpoint_rotation @ R.T)) @ R
-        return position, rotation
+        if not self._started:
+            return
+        if handover is None:                       # the same task: nothing moves
+            if old_filter is not new_filter:
+                new_filter.set_reference(old_filter.reference_position, old_filter.reference_rotation)
+                self._refilter_goal_pose()
+                self._refilter_goal_wrench()
+            return
+        self._start_twist_blend(self.config.force_fade_time)
+        self.setpoint_position, self.setpoint_rotation = handover.setpoint_position, handover.setpoint_rotation
+        new_filter.set_reference(handover.reference_position, handover.reference_rotation)
+        self._refilter_goal_pose()
+        self._refilter_goal_wrench()
 
     # ------------------------------------------------------------------ goals and measurements
     def set_goal_pose(self, position, quaternion_xyzw, frame='base'):
@@ -583,6 +587,7 @@ class HybridController:
         p = spatial.as_finite_vector(position, 3, 'goal position')
         R = spatial.quaternion_to_matrix(spatial.normalize_quaternion(quaternion_xyzw, 'goal quaternion'))
         if frame == 'compliant':
+            self._require_placed_compliant_frame('goal pose')
             with np.errstate(over='ignore', invalid='ignore'):       # 1e308 in Σ_c: inf, refused below
                 p, R = self._o_c + self._R_c @ p, self._R_c @ R
         elif frame != 'base':
@@ -604,11 +609,18 @@ class HybridController:
             raise ValueError(f'goal wrench {w.tolist()} (frame {frame!r}): |f| = {force:.4g} N, |m| = '
                              f'{moment:.4g} Nm, beyond {WRENCH_LIMIT:g}')
         if frame == 'compliant':
+            self._require_placed_compliant_frame('goal wrench')
             w = self._filter.base_from_compliant(w)
         elif frame != 'base':
             raise ValueError(f"goal frame must be 'base' or 'compliant', got {frame!r}")
         self._goal_wrench_base = np.array(w)
         self._refilter_goal_wrench()
+
+    def _require_placed_compliant_frame(self, what):
+        if self._task_start is None and self.config.compliant_frame_reference == 'task_start':
+            raise ValueError(f"{what} in the compliant frame before the first control period: with "
+                             f"compliant_frame_reference 'task_start' the frame sits at the TCP where the task "
+                             f"starts, not known yet; give it in the base frame or after the start")
 
     def set_measured_wrench(self, wrench, time):
         """F/T reading (sensor frame ``lwr_ft_sensor``, about its origin) and its time [s]."""
@@ -634,7 +646,12 @@ class HybridController:
 
     # ------------------------------------------------------------------ the control period
     def _anchor(self, p, R):
-        """First period: the task starts here (reference = setpoint = current pose)."""
+        """First period: the task starts here (reference = setpoint = current pose; with
+        compliant_frame_reference 'task_start' Σ_c is placed at it)."""
+        self._task_start = p.copy()
+        if self.config.compliant_frame_reference == 'task_start':
+            self._filter = self._build_filter(self.config, self._task_start)
+            self._o_c = np.array(self._filter.compliant_position)
         self._filter.set_reference(p, R)
         self.setpoint_position, self.setpoint_rotation = p.copy(), R.copy()
         if self._posture is None:
@@ -743,6 +760,15 @@ class HybridController:
             F = self._R_c.T @ F
         return F.T.ravel()
 
+    def _measured_at_tcp(self, task_filter):
+        """The last F/T reading as the wrench on the tool in base axes about the TCP, or None
+        (stale or no data)."""
+        if self.ft_stale or self._measured_sensor is None:
+            return None
+        w = task_filter.base_from_compliant(self.measured_wrench_compliant)    # about the base origin
+        w[3:] -= _cross(self.tcp_position, w[:3])                              # about the TCP
+        return w
+
     def _fallback(self, reason):
         self.fault_count += 1
         self.last_fault = reason
@@ -796,6 +822,10 @@ class HybridController:
             self._setpoint_moved = False
         if self._wrench_moving:
             self._advance_desired_wrench(dt)
+            if self._press_ramp is not None:          # after a hand-over: the press follows F_d
+                self.force.add_to_output(self._press_ramp.step(self.desired_wrench))
+                if not self._wrench_moving:
+                    self._press_ramp = None
         if self._ramping:                        # gains on their way to a new value
             self._advance_ramps(dt)
 

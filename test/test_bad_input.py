@@ -373,6 +373,9 @@ def _controller_cases():
         (_p('compliant_frame', [0, 0, 5, 0, 0, 0]), ['compliant_frame', 'reach']),   # ints: doubles
         (_p('compliant_frame', [True] * 6), [_WRONG_TYPE]),
         (_p('compliant_frame', [], _T.DOUBLE_ARRAY), ['compliant_frame', '6 values']),
+        (_p('compliant_frame_reference', 'world'), ['compliant_frame_reference', 'task_start', 'base']),
+        (_p('compliant_frame_reference', ''), ['compliant_frame_reference']),
+        (_p('compliant_frame_reference', 1.0), [_WRONG_TYPE]),
         (_p('stiffness', [1500.0] * 7), ['stiffness', '6 values']),
         (_p('stiffness', [1500.0, NAN, 1500.0, 200.0, 200.0, 200.0]), ['stiffness', 'NaN']),
         (_p('stiffness', [1500.0, 1500.0, -1.0, 200.0, 200.0, 200.0]), ['stiffness', '>= 0']),
@@ -659,6 +662,9 @@ def _storm_strategies():
                       st.one_of(typed(DA, _stiffness_invalid()), st.just((S, '1500')),
                                 st.just((IA, [1500] * 6)))),        # doubles, 1500 Nm/rad too stiff
         'compliant_frame': (typed(DA, _frame_valid()), typed(DA, _frame_invalid())),
+        'compliant_frame_reference': (typed(S, st.sampled_from(['task_start', 'base'])),
+                                      st.one_of(typed(S, st.sampled_from(['', 'world', 'Task_Start', 'tcp'])),
+                                                st.just((D, 0.0)))),
         'damping_ratio': (typed(D, st.floats(0.4, 2.0, **_FINITE)),
                           st.one_of(typed(D, st.one_of(_BAD_FLOATS, st.floats(5.01, 100.0),
                                                        st.floats(-10.0, -0.01))),
@@ -735,7 +741,7 @@ def test_parameter_storm_during_motion(ros_context):
             system.publish_goal_pose(_goal(system.sim_time), ex.ORIENTATION_MOTION)
             _run(system, min(system.sim_time + 0.001, t_end))
 
-    task_fields = ('selection_vector', 'compliant_frame', 'metric', 'length_scale')
+    task_fields = ('selection_vector', 'compliant_frame', 'compliant_frame_reference', 'metric', 'length_scale')
 
     @settings(max_examples=80, deadline=None, derandomize=True, database=None,
               phases=[Phase.explicit, Phase.generate],
@@ -789,7 +795,7 @@ def test_parameter_storm_during_motion(ros_context):
         # back to the defaults: the arm follows the goal again, nothing was left broken
         results = controller.set_parameters_atomically(
             [Parameter('selection_vector', value=[0] * 6),
-             Parameter('compliant_frame', value=[0.0] * 6),
+             Parameter('compliant_frame', value=[0.0] * 6), Parameter('compliant_frame_reference', value='task_start'),
              Parameter('stiffness', value=[1500.0, 1500.0, 1500.0, 200.0, 200.0, 200.0]),
              Parameter('damping_ratio', value=0.7), Parameter('metric', value='identity'),
              Parameter('length_scale', value=1.0)])

@@ -180,13 +180,14 @@ def test_motion_along_the_force_axis_is_filtered_fig5(ros_context):
 
 
 def test_filtering_follows_a_rotated_and_translated_compliant_frame(ros_context):
-    """Sigma_c at S, turned 45 deg about z, s = x_c: the forbidden direction is the rotated x axis."""
+    """Sigma_c at S (the task start), turned 45 deg about z, s = x_c: the forbidden direction is the
+    rotated x axis."""
     yaw = math.pi / 4
     x_c = np.array([math.cos(yaw), math.sin(yaw), 0.0])
     y_c = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
     system = _system(ros_context, ex.ORIENTATION_MOTION,
                      controller={'selection_vector': [1, 0, 0, 0, 0, 0],
-                                 'compliant_frame': [float(v) for v in START] + [0.0, 0.0, yaw]})
+                                 'compliant_frame': [0.0, 0.0, 0.0, 0.0, 0.0, yaw]})
     try:
         _run(system, 0.05)
         p0, _ = _tcp(system)
@@ -215,8 +216,7 @@ def test_rotation_about_the_translated_compliant_y_axis_is_filtered_eq24(ros_con
     d, theta = 0.2, 0.1
     system = _system(ros_context, ex.ORIENTATION_MOTION,
                      controller={'selection_vector': [1, 1, 0, 1, 1, 0],
-                                 'compliant_frame': [float(START[0] + d), float(START[1]),
-                                                     float(START[2]), 0.0, 0.0, 0.0]})
+                                 'compliant_frame': [d, 0.0, 0.0, 0.0, 0.0, 0.0]})   # from the task start S
     try:
         _run(system, 0.05)
         p0, R0 = _tcp(system)
@@ -248,8 +248,7 @@ def test_selection_vector_change_mid_motion_is_bumpless(ros_context):
     # the setpoint speed is pinned so that the setpoint itself is still moving at the switch
     # (0.14 m at 0.25 m/s: until t = 0.62 s)
     system = _system(ros_context, ex.ORIENTATION_MOTION,
-                     controller={'compliant_frame': [float(v) for v in START] + [0.0, 0.0, 0.0],
-                                 'max_linear_speed': 0.25},
+                     controller={'max_linear_speed': 0.25},          # Sigma_c at S (the task start)
                      record={'/motor_torques': Float64MultiArray})
     limits = system.sim.physics.torque_limits
     try:

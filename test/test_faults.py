@@ -395,9 +395,15 @@ def test_plate_removed_in_contact_then_the_robot_is_brought_back(ros_context):
         assert results[0].successful, results[0].reason
         system.publish_goal_pose(START, ex.ORIENTATION_PRESS)
         t_back = system.sim_time
-        _run(system, t_back + 1.2)
-        assert np.linalg.norm(_tcp(system) - START) < 0.003
-        # bumpless: the 100 N integral fades over force_fade_time, the setpoint moves rate-limited
+        # the hand-over (task_transition) puts the setpoint on the sunk TCP and hands its 100 N
+        # spring to the force law, which held -100 N: the two cancel, the tool stays, and the goal
+        # brings it back like any goal 0.2 m away (0.33 s at max_linear_speed, then the overshoot
+        # of stopping from 0.6 m/s at K_z 500, 2.5 cm, settles) into the dead band of the motors'
+        # Coulomb friction (0.1-0.5 Nm, config/sim.yaml, over levers of ~0.5 m: 1-2 N, up to 4 mm at
+        # K_z 500; it stops 3 mm above S coming from above, 2 mm below coming from below)
+        _run(system, t_back + 1.6)
+        assert np.linalg.norm(_tcp(system) - START) < 0.004
+        # bumpless: the force law's output and the spring move together, the setpoint rate-limited
         assert _max_step(_torques(system)[len(tau) - 1:]) < 0.5 * reaction
     finally:
         system.close()

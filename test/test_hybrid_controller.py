@@ -108,7 +108,8 @@ def test_too_much_contact_force_makes_the_robot_back_off(robot):
 
 def test_force_about_the_compliant_origin_option(robot):
     """'compliant_origin': the force through o_c = base origin is, at the TCP, f plus (o_c − p) x f."""
-    controller = make(robot, selection_vector=Z_FORCE, force_application_point='compliant_origin')
+    controller = make(robot, selection_vector=Z_FORCE, force_application_point='compliant_origin',
+                      compliant_frame_reference='base')
     theta = equilibrium(robot)
     controller.set_goal_wrench([0, 0, 10.0, 0, 0, 0])
     taus, _ = run(controller, theta, 100, measured_world=np.zeros(6))
@@ -299,7 +300,7 @@ def test_setpoint_is_rate_limited(robot):
 
 def test_goal_in_the_compliant_frame(robot):
     frame = [0.1, -0.2, 0.3, 0.0, 0.0, np.pi / 2]
-    controller = make(robot, compliant_frame=frame)
+    controller = make(robot, compliant_frame=frame, compliant_frame_reference='base')
     run(controller, equilibrium(robot), 1)
     controller.set_goal_pose([0.01, 0.02, 0.03], [0, 0, 0, 1], frame='compliant')
     p_c, R_c = spatial.pose_from_xyzrpy(frame)
@@ -318,7 +319,8 @@ def test_goals_beyond_the_core_limits_are_refused_and_the_last_good_goal_stays(r
     frame = [0.1, 0.0, 0.3, 0.7, 0.3, 0.2]
     theta = equilibrium(robot)
     for started in (False, True):
-        controller = make(robot, compliant_frame=frame, selection_vector=[1, 0, 0, 0, 0, 0])
+        controller = make(robot, compliant_frame=frame, selection_vector=[1, 0, 0, 0, 0, 0],
+                          compliant_frame_reference='base')
         t = run(controller, theta, 1)[1] if started else 0.0
         controller.set_goal_pose([0.01, 0.0, 0.0], [0, 0, 0, 1], frame='compliant')
         controller.set_goal_wrench([5.0, 0, 0, 0, 0, 0], frame='compliant')
@@ -361,7 +363,7 @@ def test_extreme_configuration_values_are_refused_naming_the_field(robot, change
 
 def test_measured_wrench_is_brought_to_the_compliant_frame(robot):
     frame = [-0.3, 0.1, 0.4, 0.2, -0.1, 0.7]
-    controller = make(robot, compliant_frame=frame)
+    controller = make(robot, compliant_frame=frame, compliant_frame_reference='base')
     theta = equilibrium(robot)
     w_sensor = np.array([1.0, -2.0, 3.0, 0.1, 0.2, -0.3])
     controller.set_measured_wrench(w_sensor, 0.0)
@@ -590,18 +592,30 @@ finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 def test_torques_are_finite_and_within_limits_for_any_state_and_goal(robot, data):
     rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
     selection = data.draw(st.lists(st.integers(0, 1), min_size=6, max_size=6))
+    reference = data.draw(st.sampled_from(['task_start', 'base']))
     controller = make(robot, selection_vector=selection, anti_windup=data.draw(st.booleans()),
-                      compliant_frame=list(rng.uniform(-1, 1, 6)))
+                      compliant_frame=list(rng.uniform(-1, 1, 6)), compliant_frame_reference=reference)
+    # with 'task_start' the compliant frame is placed at the first good period: goals in it before are refused
+    unplaced = lambda frame: frame == 'compliant' and reference == 'task_start' and not controller._started
     q = rng.uniform(robot.lower_limits, robot.upper_limits)
     theta = q + robot.gravity(q) / robot.K
     t = 0.0
     for step in range(data.draw(st.integers(2, 30))):
+        frame = ('base', 'compliant')[step % 2]
         if data.draw(st.booleans()):
             position = rng.uniform(-1.5, 1.5, 3)
             quaternion = rng.normal(size=4)
-            controller.set_goal_pose(position, quaternion, frame=('base', 'compliant')[step % 2])
+            if unplaced(frame):
+                with pytest.raises(ValueError, match='before the first control period'):
+                    controller.set_goal_pose(position, quaternion, frame=frame)
+            else:
+                controller.set_goal_pose(position, quaternion, frame=frame)
         if data.draw(st.booleans()):
-            controller.set_goal_wrench(rng.uniform(-500, 500, 6), frame=('base', 'compliant')[step % 2])
+            if unplaced(frame):
+                with pytest.raises(ValueError, match='before the first control period'):
+                    controller.set_goal_wrench(rng.uniform(-500, 500, 6), frame=frame)
+            else:
+                controller.set_goal_wrench(rng.uniform(-500, 500, 6), frame=frame)
         if data.draw(st.booleans()):
             controller.set_measured_wrench(rng.uniform(-1000, 1000, 6), t)
         theta_dot = rng.uniform(-3, 3, 7)
@@ -616,7 +630,7 @@ def test_torques_are_finite_and_within_limits_for_any_state_and_goal(robot, data
 
 
 def test_common_projector_spans_the_shared_directions():
-    from lwr_hybrid_control.hybrid_controller import _common_projector
+    from lwr_hybrid_control.task_transition import common_projector as _common_projector
     e = np.eye(3)
     np.testing.assert_allclose(_common_projector(e[:, [2]], e[:, [0, 2]]), np.diag([0.0, 0.0, 1.0]), atol=1e-12)
     np.testing.assert_allclose(_common_projector(e[:, [0, 1]], e[:, [2]]), np.zeros((3, 3)), atol=1e-12)
@@ -626,10 +640,11 @@ def test_common_projector_spans_the_shared_directions():
     np.testing.assert_allclose(_common_projector(e[:, [0]], R[:, [0]]), np.zeros((3, 3)), atol=1e-12)
 
 
-def test_a_task_change_keeps_the_setpoint_offset_only_along_axes_force_controlled_before_and_after(robot):
-    """Re-anchoring: along z (force-controlled before and after) the reference keeps the setpoint
-    (its spring preload against a plate stays); along x (motion before, force after) and y it is
-    the TCP."""
+def test_a_task_change_keeps_the_setpoint_along_force_axes_and_releases_it_along_leaving_ones(robot):
+    """Hand-over (task_transition): along z (force-controlled before and after) and x (motion
+    before, force after) the setpoint stays and the reference keeps its offset (the spring's press
+    stays); along y (motion in both) the reference is the TCP. Then x and z leave the force
+    subspace: the setpoint moves onto the TCP along them (the preload goes to the force law)."""
     controller = make(robot, selection_vector=Z_FORCE)
     theta = equilibrium(robot)
     run(controller, theta, 1)
@@ -639,8 +654,13 @@ def test_a_task_change_keeps_the_setpoint_offset_only_along_axes_force_controlle
     offset = controller.setpoint_position - controller.tcp_position
     assert abs(offset[0]) > 0.01 and abs(offset[1]) > 0.005
     controller.setpoint_position = controller.setpoint_position + [0.0, 0.0, 0.025]   # as in contact
+    setpoint = controller.setpoint_position.copy()
     controller.configure({'selection_vector': [1, 0, 1, 0, 0, 0]})
     reference = np.asarray(controller.kinestatic_filter.reference_position)
-    np.testing.assert_allclose(reference[:2], controller.tcp_position[:2], atol=1e-12)
-    assert reference[2] == pytest.approx(controller.setpoint_position[2], abs=1e-12)
+    np.testing.assert_array_equal(controller.setpoint_position, setpoint)
+    assert reference[1] == pytest.approx(controller.tcp_position[1], abs=1e-12)
+    np.testing.assert_allclose(reference[[0, 2]], setpoint[[0, 2]], atol=1e-12)
     np.testing.assert_allclose(controller.kinestatic_filter.reference_rotation, controller.tcp_rotation, atol=1e-9)
+    controller.configure({'selection_vector': [0] * 6})
+    np.testing.assert_allclose(controller.setpoint_position[[0, 2]], controller.tcp_position[[0, 2]], atol=1e-12)
+    assert controller.setpoint_position[1] == setpoint[1]
