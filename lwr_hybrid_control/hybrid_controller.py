@@ -45,7 +45,7 @@ from .impedance_ramp import Ramp, TaskImpedance, preload_shift
 from .joint_elasticity import joint_stiffness_problem
 from .kinestatic import LENGTH_SCALE_RANGE, KinestaticFilter, validate_selection_vector
 from .task_transition import (check_compliant_frame_reference, compliant_frame_pose, entering_axes, hand_over,
-                              PressRamp, same_task)
+                              PressRamp, ReleaseRamp, same_task)
 
 #: dt used for rate limits and integration is clamped to this (a stalled loop must not jump), s.
 MAX_STEP_DT = 0.02
@@ -271,6 +271,8 @@ class HybridController:
         self._filter = None
         self._task_start = None             # reference point of the task (None before the first period)
         self._press_ramp = None             # feed-forward of F_d's ramp after a hand-over (PressRamp)
+        self._release_ramp = None           # the goal along directions that left force control (ReleaseRamp)
+        self._consistent_goal = None        # the filtered goal before the release ramp shapes it
         self.force = None
         self._impedance = None              # K_x, D_ζ K₁ (Σ_c axes), ramped: TaskImpedance
         self._gain_ramps = None             # name -> Ramp of the nullspace gains and torque limits
@@ -576,6 +578,11 @@ class HybridController:
         self._start_twist_blend(self.config.force_fade_time)
         self.setpoint_position, self.setpoint_rotation = handover.setpoint_position, handover.setpoint_rotation
         new_filter.set_reference(handover.reference_position, handover.reference_rotation)
+        leaving_t, leaving_r = handover.leaving
+        self._release_ramp = (ReleaseRamp(handover.leaving, self.tcp_position, self.tcp_rotation,
+                                          self._last_time if self._last_time is not None else 0.0,
+                                          self.config.force_fade_time)
+                              if leaving_t.any() or leaving_r.any() else None)
         self._refilter_goal_pose()
         self._refilter_goal_wrench()
 
@@ -637,7 +644,19 @@ class HybridController:
         else:
             p, R = f.filter_pose(self._goal_position, self._goal_rotation)
         self.filtered_goal_position, self.filtered_goal_rotation = np.array(p), np.array(R)
+        self._consistent_goal = (self.filtered_goal_position, self.filtered_goal_rotation)
+        if self._release_ramp is not None and self._last_time is not None:
+            self._shape_released_goal(self._last_time)
         self._setpoint_at_goal = False
+
+    def _shape_released_goal(self, time):
+        """The goal the setpoint follows along directions that just left force control (ReleaseRamp)."""
+        p, R, done = self._release_ramp.target(*self._consistent_goal, time)
+        self.filtered_goal_position, self.filtered_goal_rotation = p, R
+        self._setpoint_at_goal = False
+        if done:
+            self._release_ramp = None
+            self.filtered_goal_position, self.filtered_goal_rotation = self._consistent_goal
 
     def _refilter_goal_wrench(self):
         f = self._filter
@@ -815,6 +834,8 @@ class HybridController:
             self._anchor(self.tcp_position, self.tcp_rotation)
 
         # (2) filtered goals (cached) followed by the rate-limited setpoint and desired wrench
+        if self._release_ramp is not None:           # after a force -> motion hand-over
+            self._shape_released_goal(time)
         if not self._setpoint_at_goal:
             self._advance_setpoint(dt)
         elif self._setpoint_moved:               # at the goal since the last period: ẋ_d = 0

@@ -7,16 +7,20 @@ condition of the new task. :func:`hand_over` computes that initial condition, pe
 
 * **force in both tasks** (the common directions): the setpoint keeps its offset from the TCP, so
   its spring preload against a surface stays, and so does the desired wrench F_d;
-* **motion → force** (entering): the setpoint stays too — the press it had stays — and F_d starts
-  at the measured wrench along the new force axes (it then moves to the goal at
-  ``max_wrench_rate``); the force law's output continues (its integral is re-initialised);
+* **motion → force** (entering): the setpoint moves onto the TCP by the part of its offset whose
+  spring force the measured wrench balances, and the force law takes that press over — the press
+  it had stays, now held by the force law (a later stiffness change does not scale it); F_d starts
+  at the measured wrench along the new force axes and moves to the goal at ``max_wrench_rate``,
+  fed forward (:class:`PressRamp`);
 * **force → motion** (leaving): the setpoint moves onto the TCP along these directions and the
   spring's preload it held there is handed to the force law's output, which releases it together
   with its own output (the integral of an axis leaving the force subspace fades with
-  ``force_fade_time``): the contact force moves monotonically to the new task's equilibrium;
+  ``force_fade_time``), while the goal the setpoint follows there comes from the TCP with the
+  same time constant (:class:`ReleaseRamp`): the contact force moves monotonically to the new
+  task's equilibrium;
 * **motion in both**: the setpoint goes on towards the new consistent goal, rate-limited.
 
-The torque is the same before and after: the spring preload removed from the setpoint is added to
+The torque is the same before and after: the spring force removed from the setpoint is added to
 the force law's output in the same period.
 
 A change that leaves the task mathematically the same (:func:`same_task`: the same selection and
@@ -159,27 +163,27 @@ class HandOver:
     """The new task's initial condition (see :func:`hand_over`); arrays in base axes."""
 
     __slots__ = ('reference_position', 'reference_rotation', 'setpoint_position', 'setpoint_rotation',
-                 'released_spring_wrench')
+                 'released_spring_wrench', 'leaving')
 
     def __init__(self, reference_position, reference_rotation, setpoint_position, setpoint_rotation,
-                 released_spring_wrench):
+                 released_spring_wrench, leaving):
         self.reference_position = reference_position
         self.reference_rotation = reference_rotation
         self.setpoint_position = setpoint_position
         self.setpoint_rotation = setpoint_rotation
         self.released_spring_wrench = released_spring_wrench
+        self.leaving = leaving              # (P_L translations, P_L rotations), 3x3 projectors
 
     def __repr__(self):
         return (f'HandOver(reference={self.reference_position.tolist()}, setpoint={self.setpoint_position.tolist()}, '
                 f'released_spring_wrench={self.released_spring_wrench.tolist()})')
 
 
-def _press_kept(A_entering, P_common, offset, spring, measured):
-    """Projector-like 3x3 ``P_C + Σ λ_u u uᵀ`` over the entering directions u (columns of
-    ``A_entering``): the fraction λ_u ∈ [0, 1] of the setpoint's offset along u that the measured
-    press explains. ``offset`` (x_d − p), ``spring`` (K_x (x_d − p), what the robot applies),
-    ``measured`` (the environment's wrench part, None = no data: all kept), base axes."""
-    keep = P_common.copy()
+def _pressed_part(A_entering, spring, measured):
+    """``Σ λ_u u uᵀ`` over the entering directions u (columns of ``A_entering``): λ_u ∈ [0, 1] is
+    the fraction of the spring force along u (``spring`` = K_x (x_d − p), what the robot applies)
+    that the measured wrench balances (``measured``: the environment's part; None = no data: all)."""
+    pressed = np.zeros((3, 3))
     for u in A_entering.T:
         applied = float(u @ spring)
         if measured is None:
@@ -188,8 +192,8 @@ def _press_kept(A_entering, P_common, offset, spring, measured):
             fraction = 0.0
         else:       # the surface pushes back what the spring applies: -measured along u
             fraction = min(max(-float(u @ measured) / applied, 0.0), 1.0)
-        keep += fraction * np.outer(u, u)
-    return keep
+        pressed += fraction * np.outer(u, u)
+    return pressed
 
 
 def hand_over(old_filter, new_filter, tcp_position, tcp_rotation, setpoint_position, setpoint_rotation,
@@ -199,50 +203,49 @@ def hand_over(old_filter, new_filter, tcp_position, tcp_rotation, setpoint_posit
     setpoint x_d = (p_d, R_d), the Cartesian stiffness K_x (6 diagonal or 6x6, base axes) and the
     measured wrench (the environment's on the tool, base axes about the TCP; None = no data).
 
-    Per direction (translations and rotations separately, in base axes):
-    * force-controlled in the old task, not in the new (leaving, projector P_L): x_d moves onto
-      the TCP, x_d' = x_d + P_L (p − x_d) (rotations: R_d' = exp3((I − P_L) e) R with
-      e = log3(R_d Rᵀ)); elsewhere x_d stays;
-    * the reference (the pose where the new task starts; the filter keeps its values along the
-      new force axes, so x_d then moves there, rate-limited) is the TCP, except along the
-      directions force-controlled in both tasks, where it keeps x_d's offset (the spring's preload
-      against the surface stays), and along those that become force-controlled (entering), where
-      it keeps the part of the offset whose spring force the measured wrench balances — the press
-      the robot had stays; a spring offset nothing pushes back on (the lag of a moving setpoint in
-      free space) is not carried into the force task.
+    Per direction (translations and rotations separately, in base axes), with o = x_d − p:
+    * force-controlled in both tasks (common, P_C): x_d stays and the reference keeps its offset
+      (the spring's preload against the surface stays, as the task had it);
+    * force-controlled in the old task only (leaving, P_L): x_d moves onto the TCP;
+    * force-controlled in the new task only (entering): x_d moves onto the TCP by the part of o
+      whose spring force the measured wrench balances (P_λ: the press the robot had; the force law
+      holds it from now on), the rest (the lag of a moving setpoint in free space) is not carried
+      into the force task: the reference is the TCP and x_d goes there rate-limited;
+    * motion in both: x_d stays, the reference is the TCP.
+    So x_d' = x_d − (P_L + P_λ) o (rotations: R_d' = exp3(e − (P_L + P_λ) e) R, e = log3(R_d Rᵀ))
+    and the reference x_ref = p + P_C (x_d' − p).
 
     ``released_spring_wrench`` (6, base axes at the TCP) is the wrench the spring K_x (x_d − x)
     no longer applies because x_d moved, K_x (x̃' − x̃): the force law's output takes it over in
-    the same period, so the torque does not step.
+    the same period, so the torque does not step. ``leaving`` holds (P_L translations, P_L
+    rotations) for :class:`ReleaseRamp`.
     """
     p, R = tcp_position, tcp_rotation
     K = np.asarray(stiffness, dtype=float)
     parts = (slice(0, 3), slice(3, 6))
     A_old = [force_directions(old_filter, part) for part in parts]
     A_new = [force_directions(new_filter, part) for part in parts]
-    P_L = [leaving_projector(A_old[k], A_new[k]) for k in range(2)]
+    offset = -pose_error(p, R, setpoint_position, setpoint_rotation)       # [p_d − p; log3(R_d Rᵀ)]
+    spring = K * offset if K.ndim == 1 else K @ offset                      # what the spring applies
+    P_L, P_C, moved = [], [], []
+    for k, part in enumerate(parts):
+        P_L.append(leaving_projector(A_old[k], A_new[k]))
+        P_C.append(common_projector(A_old[k], A_new[k]))
+        entering = subspace_basis((np.eye(3) - P_C[k]) @ A_new[k])
+        pressed = _pressed_part(entering, spring[part], None if measured_at_tcp is None else measured_at_tcp[part])
+        moved.append(P_L[k] + pressed)
 
-    setpoint_p = setpoint_position + P_L[0] @ (p - setpoint_position)
-    if P_L[1].any():
-        e = pin.log3(setpoint_rotation @ R.T)                     # TCP -> setpoint
-        setpoint_R = pin.exp3(e - P_L[1] @ e) @ R
+    setpoint_p = setpoint_position - moved[0] @ offset[:3]
+    if moved[1].any():
+        setpoint_R = pin.exp3(offset[3:] - moved[1] @ offset[3:]) @ R
     else:
         setpoint_R = setpoint_rotation.copy()
-
-    offset = -pose_error(p, R, setpoint_p, setpoint_R)          # x_d' − x: [p_d − p; log3(R_d Rᵀ)]
-    spring = K * offset if K.ndim == 1 else K @ offset            # what the spring applies at the TCP
-    keep = []
-    for k, part in enumerate(parts):
-        P_C = common_projector(A_old[k], A_new[k])
-        entering = subspace_basis((np.eye(3) - P_C) @ A_new[k])
-        keep.append(_press_kept(entering, P_C, offset[part], spring[part],
-                                None if measured_at_tcp is None else measured_at_tcp[part]))
-    reference_p = p + keep[0] @ offset[:3]
-    reference_R = pin.exp3(keep[1] @ offset[3:]) @ R
+    reference_p = p + P_C[0] @ (setpoint_p - p)
+    reference_R = pin.exp3(P_C[1] @ pin.log3(setpoint_R @ R.T)) @ R
 
     x_change = pose_error(p, R, setpoint_p, setpoint_R) - pose_error(p, R, setpoint_position, setpoint_rotation)
     released = K * x_change if K.ndim == 1 else K @ x_change
-    return HandOver(reference_p, reference_R, setpoint_p, setpoint_R, released)
+    return HandOver(reference_p, reference_R, setpoint_p, setpoint_R, released, tuple(P_L))
 
 class PressRamp:
     """Feed-forward of the desired wrench's ramp along the axes that became force-controlled at a
@@ -273,3 +276,40 @@ class PressRamp:
         self._delta[self.mask] = self.fed - target        # the robot pushes with -F: more press, less output
         self.fed = target
         return self._delta
+
+
+class ReleaseRamp:
+    """After a hand-over, along the directions that left the force subspace (projectors P_L), the
+    goal the setpoint follows starts at the TCP of the hand-over, x₀, and approaches the consistent
+    goal g with the time constant T of the force law's fade (``force_fade_time``):
+
+        target = g + e^(−(t − t₀)/T) P_L (x₀ − g)        (rotations: the same on log3(R₀ R_gᵀ))
+
+    The force law's output there (its own and the spring preload it took over) fades as
+    e^(−(t − t₀)/T) too, so with the arm at rest the actuation along these directions is
+    e^(−t/T) A₀ + (1 − e^(−t/T)) K (g − x₀): it moves monotonically from the press the old task
+    had to the new task's equilibrium — also when the new goal presses itself (a motion goal into
+    the surface), where the spring would otherwise build up within a few periods at
+    max_linear_speed while the force law still pushes. Ends when the remaining offset is below
+    1e-9 m (rad)."""
+
+    __slots__ = ('leaving_t', 'leaving_r', 'start_position', 'start_rotation', 'start_time', 'time_constant')
+
+    def __init__(self, leaving, start_position, start_rotation, start_time, time_constant):
+        self.leaving_t, self.leaving_r = leaving
+        self.start_position, self.start_rotation = start_position.copy(), start_rotation.copy()
+        self.start_time, self.time_constant = start_time, time_constant
+
+    def target(self, goal_position, goal_rotation, time):
+        """(position, rotation, done) of the shaped goal at ``time``."""
+        decay = np.exp(-max(time - self.start_time, 0.0) / self.time_constant) if self.time_constant > 0.0 else 0.0
+        offset = decay * (self.leaving_t @ (self.start_position - goal_position))
+        position = goal_position + offset
+        done = float(offset @ offset) < 1e-18
+        if self.leaving_r.any():
+            turn = decay * (self.leaving_r @ pin.log3(self.start_rotation @ goal_rotation.T))
+            rotation = pin.exp3(turn) @ goal_rotation
+            done = done and float(turn @ turn) < 1e-18
+        else:
+            rotation = goal_rotation
+        return position, rotation, done

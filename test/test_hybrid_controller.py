@@ -403,7 +403,8 @@ def moving_run(controller, steps, t0, events=None):
 
 
 def test_selection_and_frame_changes_mid_motion_keep_the_torque_continuous(robot):
-    controller = make(robot, selection_vector=Z_FORCE, max_linear_speed=0.02)
+    # the frame of the second event is a pose in the base frame
+    controller = make(robot, selection_vector=Z_FORCE, max_linear_speed=0.02, compliant_frame_reference='base')
     run(controller, equilibrium(robot), 1)
     p0, quaternion = controller.tcp_pose
     controller.set_goal_pose(p0 + [0.1, 0.1, -0.05], quaternion)
@@ -419,7 +420,10 @@ def test_selection_and_frame_changes_mid_motion_keep_the_torque_continuous(robot
         # without the bumpless transfer steps by 0.5, 1.5 and 17 Nm here
         neighbours = max(steps[event - 2], steps[event])
         assert steps[event - 1] < 1.5 * neighbours + 0.01, (event, steps[event - 2:event + 1])
-        assert steps[event - 1] < 0.15
+        # after a hand-over F_d of the new force axes moves from the measured wrench to the goal at
+        # max_wrench_rate (50 N/s), fed forward (task_transition.PressRamp): the force law's output
+        # moves by up to (1 + K_p) 0.05 N (Nm) per period, ~0.27 Nm at the joints here
+        assert steps[event - 1] < 0.3
     assert controller.fault_count == 0
     np.testing.assert_array_equal(controller.kinestatic_filter.selection_vector, [0, 0, 1, 1, 0, 0])
 
@@ -640,11 +644,13 @@ def test_common_projector_spans_the_shared_directions():
     np.testing.assert_allclose(_common_projector(e[:, [0]], R[:, [0]]), np.zeros((3, 3)), atol=1e-12)
 
 
-def test_a_task_change_keeps_the_setpoint_along_force_axes_and_releases_it_along_leaving_ones(robot):
-    """Hand-over (task_transition): along z (force-controlled before and after) and x (motion
-    before, force after) the setpoint stays and the reference keeps its offset (the spring's press
-    stays); along y (motion in both) the reference is the TCP. Then x and z leave the force
-    subspace: the setpoint moves onto the TCP along them (the preload goes to the force law)."""
+def test_a_task_change_keeps_the_setpoint_offset_along_common_force_axes_and_hands_the_rest_to_the_force_law(robot):
+    """Hand-over (task_transition): along z (force-controlled before and after) the setpoint stays
+    and the reference keeps its offset (the spring's preload against a plate stays); along x
+    (motion before, force after; no F/T data: all of the spring force taken for a press) the
+    setpoint moves onto the TCP and the force law takes over its spring; along y (motion in both)
+    the setpoint stays, the reference is the TCP. Then x and z leave: the setpoint moves onto the
+    TCP along them."""
     controller = make(robot, selection_vector=Z_FORCE)
     theta = equilibrium(robot)
     run(controller, theta, 1)
@@ -657,9 +663,10 @@ def test_a_task_change_keeps_the_setpoint_along_force_axes_and_releases_it_along
     setpoint = controller.setpoint_position.copy()
     controller.configure({'selection_vector': [1, 0, 1, 0, 0, 0]})
     reference = np.asarray(controller.kinestatic_filter.reference_position)
-    np.testing.assert_array_equal(controller.setpoint_position, setpoint)
-    assert reference[1] == pytest.approx(controller.tcp_position[1], abs=1e-12)
-    np.testing.assert_allclose(reference[[0, 2]], setpoint[[0, 2]], atol=1e-12)
+    np.testing.assert_allclose(controller.setpoint_position, [controller.tcp_position[0], setpoint[1], setpoint[2]],
+                               atol=1e-12)
+    np.testing.assert_allclose(reference[:2], controller.tcp_position[:2], atol=1e-12)
+    assert reference[2] == pytest.approx(setpoint[2], abs=1e-12)
     np.testing.assert_allclose(controller.kinestatic_filter.reference_rotation, controller.tcp_rotation, atol=1e-9)
     controller.configure({'selection_vector': [0] * 6})
     np.testing.assert_allclose(controller.setpoint_position[[0, 2]], controller.tcp_position[[0, 2]], atol=1e-12)

@@ -40,18 +40,19 @@ def test_force_to_motion_puts_the_setpoint_on_the_tcp_and_hands_its_spring_to_th
     np.testing.assert_allclose(h.released_spring_wrench, [0, 0, 500.0 * 0.025, 0, 0, 0], atol=1e-12)
 
 
-@pytest.mark.parametrize('measured_z, kept', [(5.0, 1.0), (2.0, 0.4), (0.0, 0.0), (-3.0, 0.0), (8.0, 1.0),
-                                              (None, 1.0)])
-def test_motion_to_force_keeps_the_part_of_the_spring_offset_the_measured_press_balances(measured_z, kept):
-    """The setpoint 1 cm below the TCP presses with K_z 1 cm = 5 N; the reference of the new force
-    axis keeps the offset the measured press explains (all of it at 5 N and beyond, 40 % at 2 N,
-    none out of contact or pulled; all without F/T data). The setpoint itself stays."""
+@pytest.mark.parametrize('measured_z, pressed', [(5.0, 1.0), (2.0, 0.4), (0.0, 0.0), (-3.0, 0.0), (8.0, 1.0),
+                                                 (None, 1.0)])
+def test_motion_to_force_hands_the_press_the_measurement_balances_to_the_force_law(measured_z, pressed):
+    """The setpoint 1 cm below the TCP presses with K_z 1 cm = 5 N: the part of that spring force
+    the measured press balances (all at 5 N and beyond, 40 % at 2 N, none out of contact or pulled;
+    all without F/T data) goes to the force law, the setpoint moves onto the TCP by it; the rest
+    (a free-space lag) stays with the setpoint, which goes to the reference (the TCP) rate-limited."""
     setpoint = P + [0.003, 0.0, -0.01]
     measured = None if measured_z is None else np.array([0.0, 0.0, measured_z, 0.0, 0.0, 0.0])
     h = hand_over(task(MOTION), task(Z_FORCE), P, R, setpoint, R, K, measured_at_tcp=measured)
-    np.testing.assert_array_equal(h.setpoint_position, setpoint)
-    np.testing.assert_allclose(h.reference_position, P + [0.0, 0.0, -0.01 * kept], atol=1e-15)
-    np.testing.assert_array_equal(h.released_spring_wrench, np.zeros(6))
+    np.testing.assert_allclose(h.setpoint_position, P + [0.003, 0.0, -0.01 * (1.0 - pressed)], atol=1e-15)
+    np.testing.assert_allclose(h.reference_position, P, atol=1e-15)
+    np.testing.assert_allclose(h.released_spring_wrench, [0, 0, -500.0 * 0.01 * pressed, 0, 0, 0], atol=1e-12)
 
 
 def test_a_frame_change_keeps_the_offset_along_the_common_force_axis():
