@@ -61,7 +61,7 @@ _DIRECTION_TOLERANCE = 1e-9           # cosine 1 - this: a direction lies in a s
 
 def check_compliant_frame_reference(value):
     """The value if it is one of COMPLIANT_FRAME_REFERENCES, else ValueError naming them."""
-    if value not in COMPLIANT_FRAME_REFERENCES:
+    if not isinstance(value, str) or value not in COMPLIANT_FRAME_REFERENCES:
         raise ValueError(f"compliant_frame_reference must be 'task_start' (the compliant_frame pose is relative "
                          f"to the TCP where the task starts, base axes) or 'base' (the pose in lwr_base_link), "
                          f'got {value!r}')
@@ -143,7 +143,7 @@ def physical_filters(task_filter):
 def same_task(old_filter, new_filter):
     """True if ``new_filter`` filters every goal as ``old_filter`` does (the same selection, Σ_c
     and, at the old reference, the same filters in physical units): e.g. a length scale or metric
-    change of an elementary task model with o_c at the reference point."""
+    change of an elementary task model. ``new_filter`` gets the old reference if it has none."""
     if old_filter.reference_position is None:
         return False
     if not (np.array_equal(old_filter.selection_vector, new_filter.selection_vector)
