@@ -168,7 +168,9 @@ def _sensor(robot, wrench_world_at_sensor):
 def _pressing(robot, config, press=10.0, steps=300):
     """A controller on the held arm, the plate pushing up with ``press`` N at the TCP, its force law
     settled against it; returns (controller, theta, time)."""
-    controller = HybridController(robot, ControllerConfig(**config))
+    # the torque-step bound (max_torque_step, tested on its own) off: these tests set the
+    # setpoint by hand, which the bound would spread over periods
+    controller = HybridController(robot, ControllerConfig(**{'max_torque_step': 0.0, **config}))
     q = START
     theta = q + robot.gravity(q) / robot.K
     t = 0.0
@@ -266,7 +268,7 @@ def test_length_scale_and_metric_changes_move_nothing(robot):
     setpoint and the reference where they were (bit-for-bit up to the pseudo scaling's round-off,
     1e-12 m) and the torque continuous. Before (every change re-anchored the task at the TCP,
     Σ_c at the base) the first change moved the consistent goal by 16 mm."""
-    controller = HybridController(robot, ControllerConfig(selection_vector=[1, 1, 0, 1, 1, 0]))
+    controller = HybridController(robot, ControllerConfig(selection_vector=[1, 1, 0, 1, 1, 0], max_torque_step=0.0))
     theta = START + robot.gravity(START) / robot.K
     controller.step(theta, np.zeros(7), 0.0)
     p0, R0 = controller.tcp_position.copy(), controller.tcp_rotation.copy()
