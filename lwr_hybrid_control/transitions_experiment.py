@@ -98,7 +98,7 @@ class Transitions:
     @staticmethod
     def key_figures(metrics):
         figures = [('A_first_contact_peak_N', 'first contact {:.1f} N'),
-                   ('max_torque_step_Nm', 'torque step {:.2f} Nm/period'),
+                   ('max_torque_step_Nm', 'torque step B-F {:.2f} Nm/period'),
                    ('B_force_range_N', 'force->motion {0[0]:.1f}-{0[1]:.1f} N'),
                    ('G_tcp_speed_ratio', 'out of reach {:.2f} x max speed')]
         return ', '.join(text.format(metrics[key]) for key, text in figures if key in metrics)
@@ -210,7 +210,10 @@ def evaluate(data, torques, torque_times, max_linear_speed):
         if key in 'BCDE':
             metrics[f'{key}_contact_open_ms'] = _open_ms(t[inside], contact[inside])
             metrics[f'{key}_force_range_N'] = [float(contact[inside].min()), float(contact[inside].max())]
-    metrics['max_torque_step_Nm'] = float(steps[step_times >= PHASES['A touch']].max())
+    # the acceptance's torque step is that of the switches and the gain changes (B-F); the touch
+    # (A) and the goal out of reach (G) are bounded by max_torque_step and reported per phase
+    switching = (step_times >= PHASES['B force->motion']) & (step_times < PHASES['G out of reach'])
+    metrics['max_torque_step_Nm'] = float(steps[switching].max())
     # A: approach and first contact
     start, end = _phase_window('A touch')
     touching = np.nonzero((t >= start) & (contact >= CONTACT_THRESHOLD))[0]
