@@ -128,6 +128,43 @@ controller:
     # Rate limits of the impedance setpoint x_d towards the filtered goal pose: m/s and rad/s.
     max_linear_speed: 0.6  # above the Table I path's peak speed (0.35 m/s at 2 s per segment)
     max_angular_speed: 0.5
+    # Acceleration limits of x_d towards a goal that is not streamed (a single goal, a jump; see
+    # goal_stream_max_interval), m/s^2 and rad/s^2: the speed ramps up and down (trapezoidal
+    # profile, stopping at the goal) instead of stepping to the speed limits, which the TCP then
+    # overshot by 22 % (0.735 m/s for a 0.45 m move). Streamed goals are smooth by themselves:
+    # only the speed limits apply. The Table I path accelerates at <= 0.55 m/s^2. Not in the paper.
+    max_linear_acceleration: 2.0
+    max_angular_acceleration: 4.0
+    # The setpoint's leash (lwr_hybrid_control/setpoint_limits.py; not in the paper): along the
+    # motion-controlled axes of Sigma_c the setpoint x_d leads the TCP by at most setpoint_leash [m]
+    # and setpoint_leash_angle [rad]; the spring's pull saturates at K_x times these. A goal the arm
+    # cannot reach then stops the TCP at the end of the workspace with x_d held at the leash
+    # (unleashed, (-1.0, 0.5, 0.5) from S flung the TCP at 4.2 m/s through the straight-elbow
+    # singularity); held for 0.5 s, the node warns that the goal is out of reach. The setpoint
+    # leads the TCP by < 1 cm along the Table I path: slack there.
+    setpoint_leash: 0.05
+    setpoint_leash_angle: 0.2
+    # Streamed goals (lwr_hybrid_control/goal_stream.py; not in the paper): goal poses arriving
+    # no more than goal_stream_max_interval [s] apart are a stream; their consistent goals are
+    # interpolated into a target smooth at the control rate (C1: a cubic Hermite per goal, the
+    # quadratic B-spline of evenly spaced goals, 1.5 intervals behind them), with its velocity
+    # estimated from the stream; the setpoint follows the target within the rate limits above.
+    # A goal after a longer pause, or one whose step from the last goal is faster than the rate
+    # limits (a jump), is a target at once (rate-limited as before). 0.15 s: streams of 10 Hz and
+    # faster, with 50 % jitter. 0: no interpolation (every goal a target at once).
+    goal_stream_max_interval: 0.15
+    # Bounded approach (lwr_hybrid_control/approach.py, like the speed limits of UR's force mode;
+    # not in the paper): along a force-controlled translational axis with a force goal, until the
+    # measured force along it first reaches approach_contact_force (or half the goal, if smaller),
+    # the force error the PI law sees is scaled by clip(1 - v / max_approach_speed, -1, 1), v the
+    # TCP speed in the direction the law pushes: the approach is driven, but at no more than
+    # max_approach_speed [m/s] and without a wound-up integral at the touch. A new goal wrench or
+    # selection_vector starts a new approach; a contact loss does not (Sec. V-C's travel: val_max /
+    # K_x, the anti-windup's bound). 0.02 m/s: the first touch peaks at <= 1.5 x goals of 5-20 N on
+    # the 10 ms average (the Sec. V-C set-ups: 78 N raw / 31 N for 10 N unbounded, at 0.12 m/s); the
+    # 4 cm to the plate then take ~1.6 s. 0 = no bound (the force law as printed).
+    max_approach_speed: 0.02
+    approach_contact_force: 1.0
     # Rate limit of the desired wrench F_d towards the filtered goal wrench: N/s for the force,
     # Nm/s for the moment (one value for both).
     max_wrench_rate: 50.0

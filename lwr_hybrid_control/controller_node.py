@@ -79,6 +79,7 @@ FT_START_GRACE = 0.5
 # the last sample look older than ft_timeout for one step: 'frozen ... resumed after 0.00 s'):
 # not reported. The force loop is frozen for it all the same (ft_stale).
 FT_FROZEN_REPORT_AFTER = 0.1
+_REACH_WARNING_PERIOD = 2.0                # s between two 'out of reach' warnings
 _GOAL_FRAMES = {BASE_FRAME: 'base', COMPLIANT_FRAME: 'compliant'}
 
 # name -> (ParameterType, description, floating point range or None)
@@ -134,7 +135,27 @@ _PARAMETERS = {
     'metric': (ParameterType.PARAMETER_STRING, "metric of the filters (Eq. 13): 'identity' or 'delta'", None),
     'max_linear_speed': (ParameterType.PARAMETER_DOUBLE, 'setpoint speed limit, m/s', (1e-4, 10.0)),
     'max_angular_speed': (ParameterType.PARAMETER_DOUBLE, 'setpoint angular speed limit, rad/s', (1e-4, 20.0)),
+    'max_linear_acceleration': (ParameterType.PARAMETER_DOUBLE,
+                                'setpoint acceleration limit towards a goal that is not streamed, m/s^2',
+                                (1e-3, 1e3)),
+    'max_angular_acceleration': (ParameterType.PARAMETER_DOUBLE,
+                                 'setpoint angular acceleration limit towards a goal that is not streamed, '
+                                 'rad/s^2', (1e-3, 1e3)),
     'max_wrench_rate': (ParameterType.PARAMETER_DOUBLE, 'goal wrench rate limit, N/s (Nm/s)', (1e-3, 1e5)),
+    'goal_stream_max_interval': (ParameterType.PARAMETER_DOUBLE,
+                                 'goal poses at most this far apart [s] are a stream, interpolated into a '
+                                 'smooth setpoint; 0 = every goal a target at once', (0.0, 1.0)),
+    'setpoint_leash': (ParameterType.PARAMETER_DOUBLE,
+                       'largest lead of the setpoint over the TCP along motion axes, m', (1e-3, 10.0)),
+    'setpoint_leash_angle': (ParameterType.PARAMETER_DOUBLE,
+                             'largest angular lead of the setpoint over the TCP along motion axes, rad',
+                             (1e-3, 10.0)),
+    'max_approach_speed': (ParameterType.PARAMETER_DOUBLE,
+                           'TCP speed bound along force-controlled axes until the first contact, m/s; '
+                           '0 = none (the force law as printed)', (0.0, 10.0)),
+    'approach_contact_force': (ParameterType.PARAMETER_DOUBLE,
+                               'measured force along a force axis that ends its bounded approach, N',
+                               (1e-3, 100.0)),
     'ft_timeout': (ParameterType.PARAMETER_DOUBLE,
                    'F/T data older than this freezes the force loop, s', (1e-3, 10.0)),
     'force_fade_time': (ParameterType.PARAMETER_DOUBLE,
@@ -209,6 +230,7 @@ class ControllerNode(Node):
         self._joint_index = None  # message order -> model order, resolved from the first message
         self._joint_names = None  # ... and the message names it was resolved from
         self._state_time = None   # s, time of the latest accepted joint state (its stamp)
+        self._reach_warned_at = None   # s (control time) of the last 'out of reach' warning
         self.add_pre_set_parameters_callback(lambda changes: coerce_all(changes, _DECLARED_TYPES))
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -472,6 +494,8 @@ class ControllerNode(Node):
                 self._first_state_time = time
             frozen = self._core.ft_stale and (self._ft_seen or time - self._first_state_time > FT_START_GRACE)
             self._ft_frozen.update(frozen, time, self._ft_frozen_text, self._ft_resumed_text)
+        if self._core.goal_out_of_reach:
+            self._warn_out_of_reach(time)
         self._publish_inspection(stamp)
 
     def _ft_frozen_text(self):
@@ -481,6 +505,21 @@ class ControllerNode(Node):
     @staticmethod
     def _ft_resumed_text(duration):
         return f'F/T data again on ft_sensor/wrench: force loop resumed after {duration:.2f} s frozen'
+
+    def _warn_out_of_reach(self, time):
+        """Throttled (2 s of control time, then the log's own throttle): the goal is out of reach."""
+        if self._reach_warned_at is not None and 0.0 <= time - self._reach_warned_at < _REACH_WARNING_PERIOD:
+            return
+        self._reach_warned_at = time
+        goal = self._core.goal_position
+        tcp = self._core.tcp_position
+        goal_text = 'the start pose' if goal is None else f'({goal[0]:.4g}, {goal[1]:.4g}, {goal[2]:.4g}) m'
+        distance = math.nan if goal is None else float(np.linalg.norm(goal - tcp))
+        self._log.warning(
+            f'goal_pose {goal_text} in {BASE_FRAME} is out of reach: the TCP stopped at '
+            f'({tcp[0]:.4g}, {tcp[1]:.4g}, {tcp[2]:.4g}) m, {distance:.3f} m from it (workspace or joint '
+            f'limits); the setpoint is held near the TCP until a new goal', key='goal_pose out of reach',
+            period=_REACH_WARNING_PERIOD)
 
     # --- outputs ----------------------------------------------------------------------------
     def _publish_inspection(self, stamp):

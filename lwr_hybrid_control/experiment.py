@@ -62,7 +62,15 @@ PUSH = 8.0  # N, a sudden push toward the plate: peak ~F/(1+K_p) above 10 N, dec
 PUSH_POINT = 'flange'
 SEGMENT_DURATION = 2.0
 START_DELAY = 0.5  # the goal wrench is published then
-FORCE_SETTLE = 2.5  # force experiments: the path starts once contact has settled
+# force experiments: the path starts once contact has settled. The approach along the force axis
+# is bounded to max_approach_speed (0.02 m/s, config/controller.yaml) until the first contact: the
+# tool touches at ~2.1 s and is within 0.5 N of the goal by ~2.8 s (it touched at 0.95 s, 0.12 m/s,
+# with the unbounded approach, and the path started at 2.5 s)
+FORCE_SETTLE = 4.0
+# the first touch: peak of the 10 ms average before the path starts, at most this times the goal
+IMPACT_FACTOR_MAX = 1.5
+CONTACT_FORCE = 0.5  # N: the measured force along the force axis that counts as contact
+GOAL_BAND = 0.5      # N: 'at the goal' for the time to the goal
 # The plates of the experiments are frictionless (lubricated). With Coulomb friction (mu = 0.2) the
 # simulated contact holds while the ball slides slowly (normal force std 0.14 N at 0.05 m/s), but at
 # the path's speeds (up to 0.35 m/s) it still drops out for single milliseconds (force error during
@@ -170,9 +178,10 @@ def shortened(experiment):
     own run, transitions, is short already)."""
     if hasattr(experiment, 'run'):
         return experiment
-    if experiment.is_force:
-        return dataclasses.replace(experiment, duration=11.0, t_push=5.0, t_release=6.5,
-                                   t_contact_loss=8.0)
+    if experiment.is_force:   # 2.5 s of path, 1.5 s of push, 3 s after the contact loss
+        start = experiment.start_delay
+        return dataclasses.replace(experiment, duration=start + 8.5, t_push=start + 2.5,
+                                   t_release=start + 4.0, t_contact_loss=start + 4.0 + 1.5)
     return dataclasses.replace(experiment, duration=6.5)
 
 
@@ -192,8 +201,12 @@ def _topics():
     }
 
 
-def run(experiment, context, output_dir=None, progress=True):
-    """Run one experiment; returns (metrics dict, problems list)."""
+def run(experiment, context, output_dir=None, progress=True, overrides=None, data=None):
+    """Run one experiment; returns (metrics dict, problems list).
+
+    ``overrides``: optional {'sim': {...}, 'controller': {...}, 'trajectory': {...}} parameter
+    values on top of the experiment's (e.g. the goal rate); ``data``: a dict filled with the
+    recorded series (see :func:`_extract`). Neither applies to a scenario of its own."""
     if hasattr(experiment, 'run'):           # a scenario of its own (transitions_experiment)
         bar = _progress_bar(experiment) if progress else None
         try:
@@ -202,6 +215,7 @@ def run(experiment, context, output_dir=None, progress=True):
         finally:
             if bar is not None:
                 bar.close()
+    overrides = overrides or {}
     from lwr_hybrid_control.harness import System
     from lwr_hybrid_control.spatial import quaternion_to_matrix, matrix_to_rpy
 
@@ -213,12 +227,13 @@ def run(experiment, context, output_dir=None, progress=True):
              'surface_friction': SURFACE_FRICTION,
              'disturbance_point': PUSH_POINT,
              'surface_size': [float(v) for v in experiment.surface_size],
-             'surface_pose': [float(v) for v in experiment.surface_pose]},
+             'surface_pose': [float(v) for v in experiment.surface_pose], **overrides.get('sim', {})},
         controller={'selection_vector': list(experiment.selection_vector),
                     'stiffness': list(experiment.stiffness),
-                    'anti_windup': experiment.anti_windup, **FORCE_GAINS},
+                    'anti_windup': experiment.anti_windup, **FORCE_GAINS, **overrides.get('controller', {})},
         trajectory={'segment_duration': SEGMENT_DURATION, 'start_delay': experiment.start_delay,
-                    'orientation': [float(v) for v in experiment.orientation]},
+                    'orientation': [float(v) for v in experiment.orientation],
+                    **overrides.get('trajectory', {})},
         record=_topics())
     events = []
     if any(experiment.goal_wrench):
@@ -242,7 +257,10 @@ def run(experiment, context, output_dir=None, progress=True):
         if bar is not None:
             bar.close()
     wall_time = wall.monotonic() - started
-    data = _extract(system)
+    extracted = _extract(system)
+    if data is not None:
+        data.update(extracted)
+    data = extracted
     metrics, problems = evaluate(experiment, data)
     metrics['sim_time_s'] = round(system.sim_time, 6)
     metrics['wall_time_s'] = round(wall_time, 3)
@@ -344,10 +362,19 @@ def evaluate(experiment, data):
         push = _window(wt, smooth, experiment.t_push, experiment.t_release)
         metrics['peak_force_during_push_N'] = float(push.max())
         metrics['peak_impact_force_N'] = float(_window(wt, smooth, 0.0, experiment.start_delay).max())
+        # the approach: from the goal wrench's publication to the first contact, and to the goal
+        approach = (wt >= START_DELAY) & (wt < experiment.start_delay)
+        touching = approach & (force * math.copysign(1.0, FORCE) >= CONTACT_FORCE)
+        metrics['time_to_first_contact_s'] = (float(wt[np.argmax(touching)] - START_DELAY)
+                                              if touching.any() else None)
+        away = np.flatnonzero(approach & (np.abs(force - FORCE) > GOAL_BAND))
+        metrics['time_to_goal_band_s'] = (float(wt[away[-1] + 1] - START_DELAY)
+                                          if away.size and away[-1] + 1 < wt.size and approach[away[-1] + 1]
+                                          else None)
         metrics['force_at_end_of_push_N'] = float(push[-50:].mean())
         after = t >= experiment.t_contact_loss
         travel = np.abs(actual[after, k] - START[k])
-        metrics['travel_after_contact_loss_m'] = float(travel.max())
+        metrics['travel_after_contact_loss_m'] = float(travel.max()) if travel.size else 0.0
         metrics['position_at_end_m'] = float(actual[-1, k])
     torque = data['torque']
     metrics['max_abs_torque_Nm'] = float(np.abs(torque).max()) if torque.size else 0.0
@@ -356,6 +383,11 @@ def evaluate(experiment, data):
         if key in metrics and not (low <= metrics[key] <= high):
             problems.append(f'{key} {metrics[key]:.4f} outside [{low}, {high}]')
     if experiment.is_force:
+        if metrics['peak_impact_force_N'] > IMPACT_FACTOR_MAX * FORCE:
+            problems.append(f"peak_impact_force_N {metrics['peak_impact_force_N']:.2f} above "
+                            f'{IMPACT_FACTOR_MAX:g} x the goal ({FORCE:g} N)')
+        if metrics['time_to_goal_band_s'] is None:
+            problems.append(f'the force was not within {GOAL_BAND} N of the goal when the path started')
         travel = metrics['travel_after_contact_loss_m']
         if experiment.anti_windup and not (TRAVEL_BAND_ANTI_WINDUP[0] <= travel <= TRAVEL_BAND_ANTI_WINDUP[1]):
             problems.append(f'travel_after_contact_loss_m {travel:.3f} outside {list(TRAVEL_BAND_ANTI_WINDUP)}')
@@ -513,7 +545,8 @@ def main(argv=None):
 def _print_table(results):
     columns = [('tracking_rmse_m', 'track RMSE [mm]', 1e3), ('max_filtered_axis_deviation_m', 'filtered dev [mm]', 1e3),
                ('steady_state_force_error_N', 'F err [N]', 1), ('peak_force_during_push_N', 'F push [N]', 1),
-               ('travel_after_contact_loss_m', 'travel [cm]', 1e2), ('wall_time_s', 'wall [s]', 1)]
+               ('travel_after_contact_loss_m', 'travel [cm]', 1e2), ('peak_impact_force_N', 'F touch [N]', 1),
+               ('time_to_goal_band_s', 'to goal [s]', 1), ('wall_time_s', 'wall [s]', 1)]
     print()
     print(f"{'experiment':<26}" + ''.join(f'{title:>18}' for _, title, _ in columns))
     for name, metrics in results.items():

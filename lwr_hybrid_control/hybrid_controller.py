@@ -6,13 +6,17 @@ One control period (:meth:`HybridController.step`):
    (p, R), its Jacobian J, g, M and M⁻¹ (one Pinocchio pass each, :class:`RobotModel`);
 2. kinestatic filtering (Sec. III-IV) of the goal pose and the goal wrench: the consistent goal
    pose (cached, recomputed when the goal or the reference changes) and the consistent wrench
-   w_a in Σ_c; the impedance setpoint x_d and the desired wrench F_d follow them rate-limited;
+   w_a in Σ_c; the impedance setpoint x_d and the desired wrench F_d follow them rate-limited
+   (streamed goals interpolated, goal_stream.py; x_d's lead over the TCP leashed along the motion
+   axes, setpoint_limits.py);
 3. the impedance torque τ_ic of Eq. 5-6 with D_x designed every period from the damping ratio and
    the current Cartesian inertia Λ, K_x and D_x diagonal in Σ_c's axes at the TCP and ramped
    after a change (impedance_ramp), the damper on J θ̇ − ẋ_d, ẋ_d the setpoint's twist, when
    ``track_setpoint_velocity``; on J θ̇ as printed otherwise), plus the dynamically consistent
    nullspace task: posture spring-damper and repulsion from the joint limits;
-4. the PI force law of Eq. 7-9 (anti-windup of Sec. IV-B) on the wrench error in Σ_c about o_c,
+4. the PI force law of Eq. 7-9 (anti-windup of Sec. IV-B) on the wrench error in Σ_c about o_c
+   (until the first contact along a force axis, its error scaled by the approach's speed bound,
+   approach.py),
    the measured wrench brought from the sensor frame with the current kinematics; its output
    wrench (Σ_c axes) turned into base axes and applied at the TCP, τ_fc = Jᵀ w (Eq. 9 as printed,
    ``force_application_point='tcp'``), or taken about o_c and moved to the TCP
@@ -38,7 +42,9 @@ import numpy as np
 import pinocchio as pin
 
 from . import resources, spatial
+from .approach import ApproachBound
 from .force import ForceController
+from .goal_stream import GoalStream
 from .impedance import (cartesian_inertia, factorized_damping, impedance_torque, joint_limit_torque,
                         nullspace_torque, pose_error)
 from .impedance_ramp import Ramp, TaskImpedance, preload_shift
@@ -46,6 +52,7 @@ from .joint_elasticity import joint_stiffness_problem
 from .kinestatic import LENGTH_SCALE_RANGE, KinestaticFilter, validate_selection_vector
 from .task_transition import (check_compliant_frame_reference, compliant_frame_pose, entering_axes, hand_over,
                               PressRamp, ReleaseRamp, same_task)
+from .setpoint_limits import SetpointLeash
 
 #: dt used for rate limits and integration is clamped to this (a stalled loop must not jump), s.
 MAX_STEP_DT = 0.02
@@ -136,12 +143,19 @@ class ControllerConfig:
     metric: str = _from_yaml('metric')
     max_linear_speed: float = _from_yaml('max_linear_speed')
     max_angular_speed: float = _from_yaml('max_angular_speed')
+    max_linear_acceleration: float = _from_yaml('max_linear_acceleration')
+    max_angular_acceleration: float = _from_yaml('max_angular_acceleration')
     max_wrench_rate: float = _from_yaml('max_wrench_rate')
     ft_timeout: float = _from_yaml('ft_timeout')
     joint_stiffness: list = _from_yaml('joint_stiffness')
     force_fade_time: float = _from_yaml('force_fade_time')
     tool_weight_compensation: bool = _from_yaml('tool_weight_compensation')
     force_application_point: str = _from_yaml('force_application_point')
+    max_approach_speed: float = _from_yaml('max_approach_speed')
+    approach_contact_force: float = _from_yaml('approach_contact_force')
+    goal_stream_max_interval: float = _from_yaml('goal_stream_max_interval')
+    setpoint_leash: float = _from_yaml('setpoint_leash')
+    setpoint_leash_angle: float = _from_yaml('setpoint_leash_angle')
 
     def validated(self):
         """A normalised copy, or ValueError whose message starts with the offending field."""
@@ -230,6 +244,10 @@ class ControllerConfig:
             'metric': check('metric', metric),
             'max_linear_speed': check('max_linear_speed', lambda v: _scalar(v, 'max_linear_speed', 0.0, True)),
             'max_angular_speed': check('max_angular_speed', lambda v: _scalar(v, 'max_angular_speed', 0.0, True)),
+            'max_linear_acceleration': check('max_linear_acceleration',
+                                             lambda v: _scalar(v, 'max_linear_acceleration', 0.0, True)),
+            'max_angular_acceleration': check('max_angular_acceleration',
+                                              lambda v: _scalar(v, 'max_angular_acceleration', 0.0, True)),
             'max_wrench_rate': check('max_wrench_rate', lambda v: _scalar(v, 'max_wrench_rate', 0.0, True)),
             'ft_timeout': check('ft_timeout', lambda v: _scalar(v, 'ft_timeout', 0.0, True)),
             'joint_stiffness': check('joint_stiffness', joint_stiffness),
@@ -237,6 +255,16 @@ class ControllerConfig:
             'tool_weight_compensation': check('tool_weight_compensation',
                                               lambda v: _flag(v, 'tool_weight_compensation')),
             'force_application_point': check('force_application_point', application_point),
+            'max_approach_speed': check('max_approach_speed',
+                                        lambda v: _scalar(v, 'max_approach_speed', 0.0)),
+            'approach_contact_force': check('approach_contact_force',
+                                            lambda v: _scalar(v, 'approach_contact_force', 0.0, True)),
+            'goal_stream_max_interval': check('goal_stream_max_interval',
+                                              lambda v: _scalar(v, 'goal_stream_max_interval', 0.0,
+                                                                maximum=1.0)),
+            'setpoint_leash': check('setpoint_leash', lambda v: _scalar(v, 'setpoint_leash', 0.0, True)),
+            'setpoint_leash_angle': check('setpoint_leash_angle',
+                                          lambda v: _scalar(v, 'setpoint_leash_angle', 0.0, True)),
         }
         return ControllerConfig(**values)
 
@@ -281,6 +309,9 @@ class HybridController:
         self._reference_moved = False       # the setpoint's preload shifts not yet in the reference
         self._reference_shift, self._reference_turn = np.zeros(3), np.eye(3)
         self._force_axes6 = np.zeros((6, 0))
+        self._approach = None               # the bounded approach along force axes (approach.py)
+        self._stream = None                 # streamed goals -> smooth target (goal_stream.py)
+        self._leash = None                  # the setpoint's lead over the TCP (setpoint_limits.py)
         self._goal_position = None          # raw goal, base frame (None = the reference)
         self._goal_rotation = None
         self._goal_wrench_base = np.zeros(6)
@@ -395,9 +426,25 @@ class HybridController:
         self._track_velocity = config.track_setpoint_velocity
         self._twist_time_constant = config.setpoint_velocity_time_constant
         self._v_max, self._w_max = config.max_linear_speed, config.max_angular_speed
+        self._a_max, self._alpha_max = config.max_linear_acceleration, config.max_angular_acceleration
+        if self._stream is None:
+            self._stream = GoalStream(config.goal_stream_max_interval, self._v_max, self._w_max)
+        else:
+            self._stream.set_limits(config.goal_stream_max_interval, self._v_max, self._w_max)
+        if self._leash is None:
+            self._leash = SetpointLeash(config.setpoint_leash, config.setpoint_leash_angle)
+        else:
+            self._leash.set_limits(config.setpoint_leash, config.setpoint_leash_angle)
+        self._leash.set_motion_axes(~np.array(config.selection_vector, dtype=bool))
         self._wrench_rate = config.max_wrench_rate
         self._torque_step = config.max_torque_step
         self._mask = np.array(config.selection_vector, dtype=bool)
+        if self._approach is None:
+            self._approach = ApproachBound(config.max_approach_speed, config.approach_contact_force)
+        else:
+            self._approach.set_limits(config.max_approach_speed, config.approach_contact_force)
+        if 'selection_vector' in changed:
+            self._approach.start(self._mask)              # a new task: a new approach
         if new_filter is not None or 'force_application_point' in changed:
             self._install_filter(new_filter or old_filter, old_filter, old_mode, config.force_application_point)
         R6 = np.zeros((6, 6))                           # Σ_c's force-controlled axes, base axes
@@ -604,8 +651,9 @@ class HybridController:
             raise ValueError(f'goal position {np.asarray(position, dtype=float).tolist()} (frame {frame!r}) is '
                              f'{distance:.4g} m from the base, beyond {POSITION_LIMIT:g} m')
         self._goal_position, self._goal_rotation = p, R
+        self._leash.new_goal(p)
         if self._started:
-            self._refilter_goal_pose()
+            self._refilter_goal_pose(streamed=True)
 
     def set_goal_wrench(self, wrench, frame='base'):
         """Goal wrench (the environment on the tool, DESIGN.md): 'base' = base axes about the base
@@ -622,6 +670,7 @@ class HybridController:
             raise ValueError(f"goal frame must be 'base' or 'compliant', got {frame!r}")
         self._goal_wrench_base = np.array(w)
         self._refilter_goal_wrench()
+        self._approach.start(self._mask)                 # a new press: a new approach
 
     def _require_placed_compliant_frame(self, what):
         if self._task_start is None and self.config.compliant_frame_reference == 'task_start':
@@ -636,7 +685,9 @@ class HybridController:
         self._measured_sensor = w
         self._measured_time = t
 
-    def _refilter_goal_pose(self):
+    def _refilter_goal_pose(self, streamed=False):
+        """The consistent goal of the raw goal; ``streamed``: a goal that just arrived (a sample
+        of the goal stream, interpolated), else a change of the task (held at once)."""
         self._move_reference_with_preload()         # a preload shift of the ramp first
         f = self._filter
         if self._goal_position is None:
@@ -647,6 +698,10 @@ class HybridController:
         self._consistent_goal = (self.filtered_goal_position, self.filtered_goal_rotation)
         if self._release_ramp is not None and self._last_time is not None:
             self._shape_released_goal(self._last_time)
+        if streamed:
+            self._stream.add(self.filtered_goal_position, self.filtered_goal_rotation, self._last_time)
+        else:
+            self._stream.reset(self.filtered_goal_position, self.filtered_goal_rotation, keep_stream=True)
         self._setpoint_at_goal = False
 
     def _shape_released_goal(self, time):
@@ -681,43 +736,84 @@ class HybridController:
         self._started = True
 
     def _advance_setpoint(self, dt):
-        """x_d moves towards the filtered goal at most v_max dt and w_max dt.
+        """x_d moves towards the target at most v_max dt and w_max dt, and leads the TCP by at
+        most the leash along the motion axes (:class:`SetpointLeash`); the target is the filtered
+        goal, interpolated while goals stream in (:class:`GoalStream`).
 
         Also sets ``setpoint_twist`` ẋ_d = (change of x_d over this period) / dt, base axes (zero
         for dt = 0): the setpoint follows the filtered goal, so ẋ_d has no component along a
         force-controlled axis.
         """
-        goal_p, goal_R = self.filtered_goal_position, self.filtered_goal_rotation
-        delta = goal_p - self.setpoint_position
+        stream = self._stream
+        if stream.moving:
+            # the interpolated goal, with what shaped the consistent goal since the last goal
+            # (a preload shift of the impedance ramp, the release after a hand-over) carried along
+            stream.evaluate(self._last_time)
+            last_p, last_R = stream.last_goal
+            goal_p = stream.position + (self.filtered_goal_position - last_p)
+            goal_R = self.filtered_goal_rotation @ last_R.T @ stream.rotation
+        else:
+            goal_p, goal_R = self.filtered_goal_position, self.filtered_goal_rotation
+        old_p, old_R = self.setpoint_position, self.setpoint_rotation
+        twist = self.setpoint_twist                   # still last period's ẋ_d
+        delta = goal_p - old_p
         distance = math.sqrt(float(delta @ delta))
-        reach = self._v_max * dt
-        twist = self.setpoint_twist                   # filled with the steps, then divided by dt
+        reach = self._limited_speed(stream.moving, twist[:3], self._v_max, self._a_max, distance, dt) * dt
         if distance > reach:
-            step = delta * (reach / distance)
-            self.setpoint_position = self.setpoint_position + step
-            twist[:3] = step
+            position = old_p + delta * (reach / distance)
             at_goal = False
         else:
-            self.setpoint_position = goal_p.copy()
-            twist[:3] = delta
+            position = goal_p.copy()
             at_goal = True
-        e = pin.log3(goal_R @ self.setpoint_rotation.T)
+        e = pin.log3(goal_R @ old_R.T)
         angle = math.sqrt(float(e @ e))
-        reach = self._w_max * dt
+        reach = self._limited_speed(stream.moving, twist[3:], self._w_max, self._alpha_max, angle, dt) * dt
         if angle > reach:
-            step = e * (reach / angle)
-            self.setpoint_rotation = pin.exp3(step) @ self.setpoint_rotation
-            twist[3:] = step
+            e = e * (reach / angle)
+            rotation = pin.exp3(e) @ old_R
             at_goal = False
         else:
-            self.setpoint_rotation = goal_R.copy()
-            twist[3:] = e
+            rotation = goal_R.copy()
+        leashed_p, leashed_R = self._leash.apply(position, rotation, old_p, old_R, self.tcp_position,
+                                                 self.tcp_rotation, None if self._compliant_is_base else self._R_c,
+                                                 dt, self._v_max * dt, self._w_max * dt)
+        if self._leash.holding:
+            at_goal = False
+            if leashed_R is not rotation:
+                e = pin.log3(leashed_R @ old_R.T)
+            position, rotation = leashed_p, leashed_R
+        twist[:3] = position - old_p
+        twist[3:] = e
+        self.setpoint_position, self.setpoint_rotation = position, rotation
+        if stream.moving:
+            at_goal = False                           # the target moves on
         if dt > 0.0:
             twist *= 1.0 / dt
         else:
             twist[:] = 0.0
         self._setpoint_at_goal = at_goal
         self._setpoint_moved = True
+
+    def _watch_setpoint_lead(self, dt):
+        """x_d at rest at the goal: the leash still watches the TCP's distance from it (a TCP
+        held off by a joint limit); out of reach, the shortening leash moves x_d again."""
+        p, R = self.setpoint_position, self.setpoint_rotation
+        self._leash.apply(p, R, p, R, self.tcp_position, self.tcp_rotation,
+                          None if self._compliant_is_base else self._R_c, dt, self._v_max * dt, self._w_max * dt)
+        if self._leash.holding:
+            self._setpoint_at_goal = False
+
+    @staticmethod
+    def _limited_speed(streaming, last_twist, speed_max, acceleration_max, distance, dt):
+        """The setpoint's speed this period: at most ``speed_max``; towards a target at rest (a
+        goal that is not streamed) also at most the last speed plus ``acceleration_max`` dt and
+        √(2 a d), the speed from which it stops at the target: a trapezoidal profile instead of a
+        step to ``speed_max`` (which the TCP overshot by 22 %). A streamed target is smooth by
+        itself (:class:`GoalStream`): there the speed limit alone."""
+        if streaming:
+            return speed_max
+        last = math.sqrt(float(last_twist @ last_twist))
+        return min(speed_max, last + acceleration_max * dt, math.sqrt(2.0 * acceleration_max * distance))
 
     def _start_twist_blend(self, duration):
         """Bumpless transfer of the damper's velocity feed (a task change, tracking switched on):
@@ -838,9 +934,11 @@ class HybridController:
             self._shape_released_goal(time)
         if not self._setpoint_at_goal:
             self._advance_setpoint(dt)
-        elif self._setpoint_moved:               # at the goal since the last period: ẋ_d = 0
-            self.setpoint_twist[:] = 0.0
-            self._setpoint_moved = False
+        else:
+            if self._setpoint_moved:             # at the goal since the last period: ẋ_d = 0
+                self.setpoint_twist[:] = 0.0
+                self._setpoint_moved = False
+            self._watch_setpoint_lead(dt)
         if self._wrench_moving:
             self._advance_desired_wrench(dt)
             if self._press_ramp is not None:          # after a hand-over: the press follows F_d
@@ -855,7 +953,14 @@ class HybridController:
         self.ft_stale = stale
         if self._measured_sensor is not None:
             self.measured_wrench_compliant = self._measured_in_compliant()
-        w_c = self.force.step(self.measured_wrench_compliant, self.desired_wrench, self._mask, dt, freeze=stale)
+        desired = self.desired_wrench
+        if self._approach.active:                     # no contact yet: the TCP speed is bounded
+            v_c = J[:3] @ theta_dot
+            if not self._compliant_is_base:
+                v_c = self._R_c.T @ v_c
+            desired = self._approach.bounded_desired(self.measured_wrench_compliant, desired,
+                                                     self.filtered_wrench, v_c, time)
+        w_c = self.force.step(self.measured_wrench_compliant, desired, self._mask, dt, freeze=stale)
         if self._compliant_is_base:
             w_tcp = w_c.copy()
         else:
@@ -918,6 +1023,17 @@ class HybridController:
     def force_integral(self):
         """Δf^Int = K_i ∫Δf dt (Sec. IV-B), Σ_c."""
         return self.force.integral.copy()
+
+    @property
+    def goal_out_of_reach(self):
+        """True once the setpoint has led the TCP by 40 % of the leash for 0.5 s: the TCP stopped
+        short of the goal (see :mod:`setpoint_limits`); the node warns, naming :attr:`goal_position`."""
+        return self._leash.out_of_reach
+
+    @property
+    def goal_position(self):
+        """The raw goal position (base frame), None before any goal."""
+        return None if self._goal_position is None else self._goal_position.copy()
 
     @property
     def kinestatic_filter(self):

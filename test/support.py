@@ -67,7 +67,11 @@ PRESS_SIM = {'surface_enabled': True, 'surface_friction': ex.SURFACE_FRICTION, '
 
 
 def press_controller(**overrides):
-    """Controller parameters of the press: s = z, Table II stiffness, the experiments' gains."""
-    values = {'selection_vector': Z_FORCE, 'stiffness': PRESS_STIFFNESS, **ex.FORCE_GAINS}
+    """Controller parameters of the press: s = z, Table II stiffness, the experiments' gains, and
+    the unbounded approach (max_approach_speed 0: the tool touches within 0.5 s, which the
+    timelines of these scenarios assume; the bounded approach has its own tests,
+    test_approach.py)."""
+    values = {'selection_vector': Z_FORCE, 'stiffness': PRESS_STIFFNESS, 'max_approach_speed': 0.0,
+              **ex.FORCE_GAINS}
     values.update(overrides)
     return values

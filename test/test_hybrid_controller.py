@@ -31,8 +31,16 @@ def equilibrium(robot, q=START):
     return q + robot.gravity(q) / robot.K
 
 
+# the setpoint's leash (setpoint_limits.py) slack: tests that hold θ fixed while the setpoint moves
+# centimetres away test the spring and the damper, not the leash
+NO_LEASH = {'setpoint_leash': 10.0, 'setpoint_leash_angle': 10.0}
+# the setpoint steps to the speed limits towards a single goal (no acceleration ramp): the tests
+# below were written for that profile; the ramp has its own tests
+STEP_TO_SPEED = {'max_linear_acceleration': 1e6, 'max_angular_acceleration': 1e6}
+
+
 def make(robot, **overrides):
-    return HybridController(robot, ControllerConfig(**overrides))
+    return HybridController(robot, ControllerConfig(**{**STEP_TO_SPEED, **overrides}))
 
 
 def world_to_sensor(robot, wrench_world_at_sensor):
@@ -140,6 +148,7 @@ def moving_setpoint(robot, periods, **overrides):
     setpoint moves at the rate limits, v_max along the direction and w_max about the axis. The
     TCP moves with it: θ̇ = J⁺ ẋ_d at a fixed θ (no nullspace task, so τ_ic is Eq. 5 alone).
     Returns the controller, θ̇ and ẋ_d."""
+    overrides = {**NO_LEASH, **overrides}      # the fixed θ leaves the TCP behind: leash slack
     controller = make(robot, max_linear_speed=V_MAX, max_angular_speed=W_MAX, **NO_NULLSPACE, **overrides)
     theta = equilibrium(robot)
     run(controller, theta, 1)
@@ -275,7 +284,7 @@ def test_goal_offset_along_a_force_axis_produces_no_impedance_force(robot):
     offset = np.array([0.05, 0.0, 0.1])
     forces = {}
     for name, selection in (('motion', [0] * 6), ('z force', Z_FORCE)):
-        controller = make(robot, selection_vector=selection)
+        controller = make(robot, selection_vector=selection, **NO_LEASH)
         run(controller, theta, 1, measured_world=np.zeros(6))
         start_p, start_q = controller.tcp_pose
         controller.set_goal_pose(start_p + offset, start_q)
@@ -671,3 +680,27 @@ def test_a_task_change_keeps_the_setpoint_offset_along_common_force_axes_and_han
     controller.configure({'selection_vector': [0] * 6})
     np.testing.assert_allclose(controller.setpoint_position[[0, 2]], controller.tcp_position[[0, 2]], atol=1e-12)
     assert controller.setpoint_position[1] == setpoint[1]
+
+
+def test_a_single_far_goal_gets_a_trapezoidal_speed_profile(robot):
+    """Towards a goal that is not streamed the setpoint accelerates at max_linear_acceleration to
+    max_linear_speed, cruises, and brakes to stop at the goal (v <= √(2 a d)): no overshoot."""
+    controller = make(robot, max_linear_speed=0.6, max_linear_acceleration=2.0, **NO_LEASH)
+    theta = equilibrium(robot)
+    run(controller, theta, 1)
+    p0, quaternion = controller.tcp_pose
+    direction = np.array([0.0, 0.6, -0.8])
+    controller.set_goal_pose(p0 + 0.3 * direction, quaternion)
+    speeds, travelled = [], []
+    for k in range(1, 1000):
+        controller.step(theta, np.zeros(7), k * DT)
+        speeds.append(float(np.linalg.norm(controller.setpoint_twist[:3])))
+        travelled.append(float(direction @ (controller.setpoint_position - p0)))
+    speeds = np.array(speeds)
+    assert speeds[0] == pytest.approx(2.0 * DT)                      # a dt from rest
+    assert np.diff(speeds).max() <= 2.0 * DT * (1 + 1e-9)            # accelerating: at most a dt
+    assert speeds.max() == pytest.approx(0.6)                        # cruises at the speed limit
+    assert max(travelled) <= 0.3 + 1e-12                             # never beyond the goal
+    assert travelled[-1] == pytest.approx(0.3, abs=1e-12) and speeds[-1] == 0.0
+    # 0.3 s up, 0.3 s down (0.18 m), 0.12 m at 0.6 m/s: at the goal after ~0.8 s
+    assert 0.78 <= DT * (np.argmax(np.array(travelled) >= 0.3 - 1e-12) + 1) <= 0.82

@@ -1,0 +1,167 @@
+"""The setpoint's leash: how far the impedance setpoint may lead the TCP (not in the paper).
+
+The rate limits bound how fast the setpoint x_d moves, not how far it runs ahead of a TCP that
+cannot follow. A goal inside the node's reach check but outside the arm's workspace (e.g.
+(−1.0, 0.5, 0.5) from S) left x_d at the goal, half a metre from the stretched arm: the spring
+K_x x̃ pulled with ~750 N through the straight-elbow singularity, the TCP peaked at 4.2 m/s
+(max_linear_speed 0.6) and the elbow still swung ±2.25 rad/s after 5 s.
+
+:class:`SetpointLeash` keeps the lead of x_d over the TCP along the motion-controlled axes of Σ_c
+(the force-controlled ones are the force law's: there x_d sits off the TCP by the spring's
+preload, and after a contact loss the tool travels val_max / K_x from it, Sec. V-C) within
+``setpoint_leash`` metres and ``setpoint_leash_angle`` radians: the rate limiter may not move x_d
+beyond the sphere around the TCP (a lead that is already longer, e.g. after a force -> motion
+switch following a contact loss, is not pulled in: no torque step). The spring's force therefore saturates at K_x times the leash; a TCP that
+is stopped by the end of the workspace holds x_d at the leash and comes to rest there, at the
+reachable pose nearest the goal along the pull, instead of being flung through the singularity.
+While a TCP follows a reachable goal the leash is slack (the setpoint leads the TCP by millimetres
+along the Table I path).
+
+The goal is reported out of reach (``out_of_reach``) once x_d has been restrained by the leash,
+or has led a stalled TCP (< ``STALLED_SPEED``) along the motion axes by more than
+``OUT_OF_REACH_LEAD`` of the leash (2 cm at 0.05 m: 30 N through a 1500 N/m spring), for
+``OUT_OF_REACH_TIME`` without a break: the TCP stopped short of a goal it is pulled
+to, at the end of the workspace (the leash holding) or at a joint limit ((−0.4, 0.4, 0.5) from S:
+J6 at its limit 4 cm from the goal, the leash slack). Then the leash shortens to
+``RESTING_LEAD`` of its length over ``RELAX_TIME``: stretched along the workspace boundary with
+the full pull the arm crept on at ~1 mm/s for seconds (its Cartesian inertia, and so the damping,
+is large near the singularity); with a fifth of it, it comes to rest. The report holds until a
+goal arrives that lies farther than the leash from the one reported (a new goal; the leash
+lengthens back over ``RELAX_TIME``).
+"""
+import math
+
+import numpy as np
+import pinocchio as pin
+
+#: x_d leading the TCP by more than this fraction of the leash ...
+OUT_OF_REACH_LEAD = 0.4
+#: ... this long without a break: the goal is out of reach, s.
+OUT_OF_REACH_TIME = 0.5
+#: A TCP slower than this [m/s] has stalled (far from x_d: stopped short of the goal).
+STALLED_SPEED = 0.01
+#: Out of reach, the leash shortens to this fraction of its length (the pull to K_x times it) ...
+RESTING_LEAD = 0.2
+#: ... over this time (and lengthens back over the same when a new goal is given), s.
+RELAX_TIME = 0.5
+
+
+class SetpointLeash:
+    """Bounds the lead of the setpoint over the TCP along the motion axes (module docstring)."""
+
+    def __init__(self, length, angle):
+        self.holding = False              # x_d was pulled back this period
+        self.held_for = 0.0               # s that x_d has led by more than OUT_OF_REACH_LEAD
+        self.out_of_reach = False
+        self._scale = 1.0                 # the leash's length now / its length
+        self._goal = None                 # the goal the report is about
+        self._last_tcp = None
+        self.set_limits(length, angle)
+        self.set_motion_axes(np.ones(6, dtype=bool))
+
+    def set_motion_axes(self, motion):
+        """The motion-controlled axes of Σ_c (6 booleans, True = motion): the leash acts on these."""
+        motion = np.asarray(motion, dtype=bool)
+        self._translation_mask = None if motion[:3].all() else motion[:3].astype(float)
+        self._translation_list = None if motion[:3].all() else motion[:3].astype(float).tolist()
+        self._rotation_mask = None if motion[3:].all() else motion[3:].astype(float)
+        self._any_translation, self._any_rotation = bool(motion[:3].any()), bool(motion[3:].any())
+
+    def new_goal(self, position):
+        """A goal (position, base frame) arrived: one farther than the leash from the goal that
+        was reported out of reach ends the report."""
+        if self.out_of_reach and self._goal is not None:
+            step = position - self._goal
+            if math.sqrt(float(step @ step)) <= self.length:
+                return
+            self.out_of_reach = False
+            self.held_for = 0.0
+        self._goal = np.array(position, dtype=float)
+
+    def set_limits(self, length, angle):
+        """``length`` m, ``angle`` rad (> 0; math.inf = no leash); validated by the caller."""
+        self.length, self.angle = float(length), float(angle)
+
+    @staticmethod
+    def _rotation_lead_bound(rotation, tcp_rotation):
+        """The angle between the two rotations (trace formula: cheap), an upper bound of their
+        lead along any subset of axes."""
+        c = 0.5 * (float(np.vdot(rotation, tcp_rotation)) - 1.0)
+        return math.acos(1.0 if c > 1.0 else (-1.0 if c < -1.0 else c))
+
+    def _lead(self, position, tcp_position, R_c):
+        """The lead of ``position`` over the TCP along the motion axes (Σ_c axes) and its length;
+        plain floats for Σ_c = base (the hot path: ~1 µs instead of ~10 with numpy)."""
+        if R_c is None:
+            x, y, z = position.tolist()
+            a, b, c = tcp_position.tolist()
+            lead = [x - a, y - b, z - c]
+            mask = self._translation_list
+            if mask is not None:
+                lead = [lead[0] * mask[0], lead[1] * mask[1], lead[2] * mask[2]]
+            return lead, math.sqrt(lead[0] * lead[0] + lead[1] * lead[1] + lead[2] * lead[2])
+        lead = R_c.T @ (position - tcp_position)
+        if self._translation_mask is not None:
+            lead *= self._translation_mask
+        return lead, math.sqrt(float(lead @ lead))
+
+    def _turn(self, rotation, tcp_rotation, R_c):
+        turn = pin.log3(rotation @ tcp_rotation.T)
+        if R_c is not None:
+            turn = R_c.T @ turn
+        if self._rotation_mask is not None:
+            turn *= self._rotation_mask
+        return turn
+
+    def apply(self, position, rotation, previous_position, previous_rotation, tcp_position, tcp_rotation,
+              R_c, dt, max_step=math.inf, max_turn=math.inf):
+        """x_d's new (position, rotation), moved from (``previous_position``,
+        ``previous_rotation``) by the rate limiter, restrained so that its lead over the TCP along
+        the motion axes of Σ_c (:meth:`set_motion_axes`; ``R_c`` Σ_c's rotation in base axes, None
+        for the base axes) does not grow beyond the leash. A lead that is already longer (an axis
+        turned from force to motion control 0.2 m from x_d after a contact loss) is not pulled in:
+        the rate limiter takes it in towards the goal, as without the leash. Out of reach, the
+        leash shortens and draws x_d in, at most ``max_step`` m and ``max_turn`` rad per period.
+        Returns the inputs themselves when the leash is slack."""
+        holding = far = False
+        if self.out_of_reach:                      # shorten to RESTING_LEAD, or lengthen back
+            self._scale = max(RESTING_LEAD, self._scale - dt / RELAX_TIME)
+        elif self._scale < 1.0:
+            self._scale = min(1.0, self._scale + dt / RELAX_TIME)
+        last_tcp, self._last_tcp = self._last_tcp, tcp_position      # (a new array every period)
+        if self._any_translation:
+            lead, size = self._lead(position, tcp_position, R_c)
+            length = self.length * self._scale
+            if size > length:
+                size_before = (self._lead(previous_position, tcp_position, R_c)[1]
+                               if previous_position is not position else size)
+                allowed = max(length, size_before - max_step if self.out_of_reach else size_before)
+                if size > allowed:
+                    correction = np.array(lead) * ((size - allowed) / size)
+                    position = position - (correction if R_c is None else R_c @ correction)
+                    holding = True
+            far = size > OUT_OF_REACH_LEAD * self.length
+        if self._any_rotation and self._rotation_lead_bound(rotation, tcp_rotation) > min(
+                self.angle * self._scale, OUT_OF_REACH_LEAD * self.angle):
+            turn = self._turn(rotation, tcp_rotation, R_c)
+            angle = math.sqrt(float(turn @ turn))
+            max_angle = self.angle * self._scale
+            if angle > max_angle:
+                before = self._turn(previous_rotation, tcp_rotation, R_c) if previous_rotation is not rotation \
+                    else turn
+                angle_before = math.sqrt(float(before @ before))
+                allowed = max(max_angle, angle_before - max_turn if self.out_of_reach else angle_before)
+                if angle > allowed:
+                    correction = turn * ((angle - allowed) / angle)
+                    rotation = pin.exp3(-(correction if R_c is None else R_c @ correction)) @ rotation
+                    holding = True
+            far = far or angle > OUT_OF_REACH_LEAD * self.angle
+        if far and not holding:                  # short of x_d: counts only while the TCP stalls
+            moved = None if last_tcp is None or dt <= 0.0 else tcp_position - last_tcp
+            far = moved is not None and float(moved @ moved) < (STALLED_SPEED * dt) ** 2
+        far = holding or far
+        self.holding = holding
+        self.held_for = self.held_for + dt if far else 0.0
+        if self.held_for >= OUT_OF_REACH_TIME - 1e-9:                 # a sum of periods
+            self.out_of_reach = True
+        return position, rotation

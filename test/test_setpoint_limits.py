@@ -1,0 +1,147 @@
+"""The setpoint's leash (lwr_hybrid_control/setpoint_limits.py): core, then goals out of reach
+closed loop through the nodes (lock-step).
+
+Closed loop: from S (tool orientation of the motion experiments) a goal inside the node's reach
+check (1.35 m) but outside the arm's workspace. Unleashed (setpoint_leash 10 m, as before) the
+TCP peaked at 4.2 m/s with max_linear_speed 0.6, the elbow swung ±2.25 rad/s after 5 s and
+nothing was logged: every assertion of the closed-loop rows below fails there.
+"""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import JointState
+
+from support import START, LogSpy
+
+from lwr_hybrid_control import experiment as ex
+from lwr_hybrid_control import spatial
+from lwr_hybrid_control.harness import System
+from lwr_hybrid_control.messages import pose_values
+from lwr_hybrid_control.setpoint_limits import OUT_OF_REACH_TIME, RELAX_TIME, RESTING_LEAD, SetpointLeash
+
+MOTION = np.ones(6, dtype=bool)
+WALL_TIMEOUT = 300.0
+
+
+def _apply(leash, new, previous, R_c=None, R=np.eye(3), R_previous=None, tcp=np.zeros(3), **limits):
+    return leash.apply(new, R, previous, R if R_previous is None else R_previous, tcp, np.eye(3), R_c, 0.001,
+                       **limits)
+
+
+def test_the_lead_along_motion_axes_is_bounded_and_force_axes_are_free():
+    leash = SetpointLeash(0.05, 0.2)
+    p, _ = _apply(leash, np.array([0.3, 0.4, 0.0]), np.zeros(3))
+    np.testing.assert_allclose(p, [0.03, 0.04, 0.0], atol=1e-15)      # on the sphere, same direction
+    assert leash.holding and not leash.out_of_reach
+    z_force = np.array([0, 0, 1, 0, 0, 0], dtype=bool)
+    leash.set_motion_axes(~z_force)
+    p, _ = _apply(leash, np.array([0.3, 0.0, -0.4]), np.zeros(3))
+    np.testing.assert_allclose(p, [0.05, 0.0, -0.4], atol=1e-15)      # z (force axis) untouched
+    R_c = pin.exp3(np.array([np.pi / 2, 0.0, 0.0]))                   # Σ_c's z = base −y
+    p, _ = _apply(leash, np.array([0.3, -0.4, 0.0]), np.zeros(3), R_c=R_c)
+    np.testing.assert_allclose(p, [0.05, -0.4, 0.0], atol=1e-15)     # base y (Σ_c's force z) free
+    leash.set_motion_axes(MOTION)
+    slack = np.array([0.01, 0.02, 0.03])
+    p, R_out = _apply(leash, slack, np.zeros(3))
+    assert p is slack and not leash.holding
+
+
+def test_a_lead_longer_than_the_leash_is_not_pulled_in_only_kept_from_growing():
+    """An axis turned from force to motion control 0.2 m from x_d (after a contact loss): the
+    leash does not step the spring force by pulling x_d in; the rate limiter takes it in."""
+    leash = SetpointLeash(0.05, 0.2)
+    at = np.array([0.0, 0.0, 0.2])
+    p, _ = _apply(leash, at, at)
+    assert p is at and not leash.holding
+    p, _ = _apply(leash, np.array([0.0, 0.0, 0.2005]), at)
+    np.testing.assert_allclose(p, at, atol=1e-15)
+    p, _ = _apply(leash, np.array([0.0, 0.0, 0.1994]), at)            # towards the TCP: free
+    assert p[2] == 0.1994
+
+
+def test_the_angular_lead_is_bounded_too():
+    leash = SetpointLeash(0.05, 0.2)
+    _, R = _apply(leash, np.zeros(3), np.zeros(3), R=pin.exp3(np.array([0.0, 0.0, 0.8])), R_previous=np.eye(3))
+    np.testing.assert_allclose(pin.log3(R), [0.0, 0.0, 0.2], atol=1e-12)
+
+
+def test_restrained_or_stalled_short_for_half_a_second_the_goal_is_out_of_reach():
+    """Reported after OUT_OF_REACH_TIME of the leash holding, or of a stalled TCP 3 cm short of
+    x_d; then the leash shortens to RESTING_LEAD (1 cm) over RELAX_TIME, drawing x_d in at most
+    max_step per period; the report holds until a goal farther than the leash arrives."""
+    periods = int(round(OUT_OF_REACH_TIME / 0.001))
+    for lead in (1.0, 0.03):                 # the leash holding / slack but 3 cm short
+        leash = SetpointLeash(0.05, 0.2)
+        leash.new_goal(np.array([lead, 0.0, 0.0]))
+        p = np.zeros(3)
+        for k in range(periods + 1):         # (the first period: no TCP speed known yet)
+            assert k >= periods - 1 or not leash.out_of_reach, k
+            p, _ = _apply(leash, np.array([lead, 0.0, 0.0]), p)
+        assert leash.out_of_reach
+        for _ in range(int(round(RELAX_TIME / 0.001)) + 1):
+            p, _ = _apply(leash, p, p, max_step=0.0006)
+        np.testing.assert_allclose(p, [RESTING_LEAD * 0.05, 0.0, 0.0], atol=1e-12)
+        assert leash.out_of_reach                                   # held, though now 1 cm
+        leash.new_goal(np.array([lead, 0.04, 0.0]))                 # 4 cm away: the same goal
+        assert leash.out_of_reach
+        leash.new_goal(np.array([lead, 0.06, 0.0]))                 # 6 cm away: a new one
+        assert not leash.out_of_reach
+    moving = SetpointLeash(0.05, 0.2)                                # 3 cm short, the TCP moving
+    for k in range(2 * periods):
+        tcp = np.array([0.0002 * k, 0.0, 0.0])                       # 0.2 m/s
+        moving.apply(tcp + [0.03, 0, 0], np.eye(3), tcp + [0.03, 0, 0], np.eye(3), tcp, np.eye(3), None, 0.001)
+    assert not moving.out_of_reach
+
+
+# ------------------------------------------------------------------ closed loop, through the nodes
+GOAL_TIME = 0.2
+V_MAX = 0.6                      # max_linear_speed, config/controller.yaml
+
+
+def _unreachable_run(context, goal, t_end):
+    rpy = [float(v) for v in spatial.matrix_to_rpy(spatial.quaternion_to_matrix(ex.ORIENTATION_MOTION))]
+    system = System(context, sim={'initial_tcp_pose': [float(v) for v in START] + rpy},
+                    record={'/lwr_sim/tcp_pose': PoseStamped, '/lwr_sim/link_state': JointState,
+                            '/controller/setpoint': PoseStamped})
+    spy = LogSpy(system.controller)
+    try:
+        system.run_until(t_end, [(GOAL_TIME, lambda: system.publish_goal_pose(goal, ex.ORIENTATION_MOTION))],
+                         wall_timeout=WALL_TIMEOUT)
+        series = {}
+        for topic in ('/lwr_sim/tcp_pose', '/controller/setpoint'):
+            messages = system.messages(topic)
+            t = np.array([m[0] for m in messages])
+            t, index = np.unique(t, return_index=True)
+            series[topic] = t, np.array([pose_values(messages[i][1])[0] for i in index])
+        link = system.messages('/lwr_sim/link_state')
+        series['joints'] = (np.array([m[0] for m in link]), np.array([m[1].position for m in link]),
+                            np.array([m[1].velocity for m in link]))
+        return series, spy.texts('warning')
+    finally:
+        system.close()
+
+
+@pytest.mark.parametrize('goal', [(-1.0, 0.5, 0.5), (-0.4, 0.4, 0.5)])
+def test_a_goal_out_of_reach_stops_the_arm_gently_and_is_reported(ros_context, goal):
+    """TCP speed <= 1.2 max_linear_speed throughout; the setpoint stops (held by the leash) and
+    within 3 s of that the arm is at rest (< 1 mm/s, joints < 0.01 rad/s) with the elbow on the
+    side it started (no flip through the straight-elbow singularity); a warning names the goal."""
+    series, warnings = _unreachable_run(ros_context, list(goal), 7.0)
+    t, p = series['/lwr_sim/tcp_pose']
+    speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)
+    assert speed.max() <= 1.2 * V_MAX
+    ts, setpoint = series['/controller/setpoint']
+    setpoint_speed = np.linalg.norm(np.diff(setpoint, axis=0), axis=1) / np.diff(ts)
+    moving = np.flatnonzero(setpoint_speed > 1e-3)
+    t_stop = ts[moving[-1] + 1]
+    assert t_stop + 3.0 <= t[-1], f'the setpoint still moved at {t_stop:.2f} s'
+    at_rest = t[1:] >= t_stop + 3.0
+    assert speed[at_rest].max() < 1e-3
+    tq, q, q_dot = series['joints']
+    assert np.abs(q_dot[tq >= t_stop + 3.0]).max() < 0.01
+    assert q[:, 3].min() > 0.0                       # the elbow (J4, +0.99 rad at S) never straight
+    named = f'({goal[0]:.4g}, {goal[1]:.4g}, {goal[2]:.4g})'
+    assert any('out of reach' in text and named in text for text in warnings), warnings
+    assert np.isfinite(p).all()
