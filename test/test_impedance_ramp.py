@@ -231,7 +231,9 @@ def test_damping_nullspace_and_torque_limit_changes_are_ramped(robot):
 def test_max_torque_step_bounds_every_change_of_the_torque(robot):
     theta = _equilibrium(robot)
     for bound in (0.0, 0.5):
-        controller = HybridController(robot, ControllerConfig(max_torque_step=bound))
+        # the setpoint steps to max_linear_speed towards the goal (no acceleration ramp), so
+        # that the pose error, and with it the stiffness step, is there at once
+        controller = HybridController(robot, ControllerConfig(max_torque_step=bound, max_linear_acceleration=1e6))
         controller.step(theta, np.zeros(7), 0.0)
         controller.set_goal_pose(controller.tcp_position + [0.05, 0.0, 0.0], controller.tcp_pose[1])
         controller.configure({'impedance_ramp_time': 0.0})
