@@ -281,8 +281,8 @@ def test_bad_messages_on_every_topic_are_refused_with_a_reason_and_the_loop_pres
             publisher.publish(String(data='not a ' + topic))
         _run(system, system.sim_time + 0.2)
         # the last good state is in force: same goals, same press, the robot where it was
-        np.testing.assert_allclose(core.filtered_goal_position, goal0, atol=1e-12)
-        np.testing.assert_allclose(core.desired_wrench, wrench0, atol=1e-12)
+        np.testing.assert_array_equal(core.filtered_goal_position, goal0)     # untouched, not recomputed
+        np.testing.assert_array_equal(core.desired_wrench, wrench0)
         assert sim.physics.disturbance is None
         assert max(deviation) < 0.001
         assert min(forces) > FORCE - 1.0 and max(forces) < FORCE + 1.0
@@ -296,7 +296,7 @@ def test_bad_messages_on_every_topic_are_refused_with_a_reason_and_the_loop_pres
         tau = np.array([command for _, command in calls[n_calls0:]])
         assert len(tau) >= steps
         _assert_sane(system, tau)
-        np.testing.assert_allclose(sim.command, tau[-1], atol=1e-9)
+        np.testing.assert_array_equal(sim.command, tau[-1])   # float64 through the topic: the same bits
     finally:
         stranger.destroy_node()
         rclpy.shutdown(context=other)
@@ -334,9 +334,10 @@ def test_joint_states_in_another_name_order_give_the_same_command(ros_context):
         tau_b = send([0, 2, 1, 3, 4, 5, 6])               # same first name, 2 and 3 swapped
         tau_c = send([6, 5, 4, 3, 2, 1, 0])
         tau_d = send(identity)
-        np.testing.assert_allclose(tau_b, tau_a, atol=1e-6)
-        np.testing.assert_allclose(tau_c, tau_a, atol=1e-6)
-        np.testing.assert_allclose(tau_d, tau_a, atol=1e-6)
+        # a permutation of the same numbers at the same stamp: the same period, bit for bit
+        np.testing.assert_array_equal(tau_b, tau_a)
+        np.testing.assert_array_equal(tau_c, tau_a)
+        np.testing.assert_array_equal(tau_d, tau_a)
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -541,7 +542,7 @@ def test_bad_parameters_of_both_nodes_are_refused_with_a_reason_and_nothing_chan
             [_p('damping_ratio', 1.0), _p('stiffness', [HUGE] * 6)])
         assert not result.successful and 'stiffness' in result.reason
         assert core.config == config0
-        assert _value(controller, 'damping_ratio') == pytest.approx(0.7)
+        assert _value(controller, 'damping_ratio') == 0.7          # the value as set, unchanged
         physics1 = (sim.physics.joint_stiffness, sim.physics.joint_damping, sim.physics.tool_mass,
                     sim.physics.surface)
         np.testing.assert_array_equal(physics1[0], physics0[0])
@@ -830,7 +831,7 @@ def test_integers_for_doubles_at_start_up_are_taken_as_doubles():
         assert tuple(controller._core.config.stiffness) == (1000.0,) * 3 + (50.0,) * 3
         sim = SimNode(context=context)
         nodes.append(sim)
-        assert sim.physics.tool_mass == pytest.approx(1.0)
+        assert sim.physics.tool_mass == 1.0
         assert list(sim.physics.joint_damping) == [12.0, 12.0, 5.0, 5.0, 3.0, 1.0, 0.0]
     finally:
         for node in nodes:

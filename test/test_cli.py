@@ -55,15 +55,15 @@ def test_get_prints_the_current_value(running_nodes, capsys):
 def test_goal_wrench_reaches_the_controller(running_nodes):
     controller, _ = running_nodes
     assert cli.main(['goal-wrench', '0', '0', '10']) == 0
-    np.testing.assert_allclose(controller._core._goal_wrench_base, [0, 0, 10, 0, 0, 0])
+    np.testing.assert_array_equal(controller._core._goal_wrench_base, [0, 0, 10, 0, 0, 0])   # base frame: as given
 
 
 def test_plate_is_moved_through_the_simulators_parameters(running_nodes):
     _, sim = running_nodes
     assert cli.main(['plate', '-0.25', '0', '0.66', '0', '0', '0']) == 0
-    np.testing.assert_allclose(list(sim.get_parameter('surface_pose').value), [-0.25, 0, 0.66, 0, 0, 0])
+    np.testing.assert_array_equal(list(sim.get_parameter('surface_pose').value), [-0.25, 0, 0.66, 0, 0, 0])
     assert sim.get_parameter('surface_enabled').value is True
-    np.testing.assert_allclose(sim.physics._surface_pose, [-0.25, 0, 0.66, 0, 0, 0])
+    np.testing.assert_array_equal(sim.physics._surface_pose, [-0.25, 0, 0.66, 0, 0, 0])
     assert cli.main(['plate', '--off']) == 0
     assert sim.get_parameter('surface_enabled').value is False
 

@@ -17,6 +17,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
+from numerics import EPS
 from support import PRESS_SIM, START, Z_FORCE, press_controller, sample
 
 from lwr_hybrid_control import experiment as ex
@@ -101,7 +102,7 @@ def test_goal_of_plus_10n_along_z_presses_on_the_plate_below_with_10n(ros_contex
     system = _press_system(ros_context)
     try:
         _run(system, 0.05)
-        assert np.allclose(system.sim.physics.contact_force_world(), 0.0)   # 4 cm above the plate
+        np.testing.assert_array_equal(system.sim.physics.contact_force_world(), 0.0)   # 4 cm above: no contact
         system.publish_goal_wrench([0.0, 0.0, 10.0, 0.0, 0.0, 0.0])
         _run(system, 2.0)
         t, force = _contact_forces(system, 2.5)
@@ -133,7 +134,7 @@ def test_goal_of_minus_10n_along_z_does_not_press_on_the_plate(ros_context):
         _run(system, 0.05)
         system.publish_goal_wrench([0.0, 0.0, -10.0, 0.0, 0.0, 0.0])
         t, force = _contact_forces(system, 1.0, dt=0.002)
-        assert np.abs(force).max() < 1e-9                 # never touched the plate
+        np.testing.assert_array_equal(force, 0.0)         # never touched the plate: no contact, no force
         p, _ = _tcp(system)
         assert p[2] > START[2] + 0.02                     # it left upwards (force loop, z up)
         wt, measured = _wrench_series(system, '/controller/measured_wrench')
@@ -172,7 +173,7 @@ def test_motion_along_the_force_axis_is_filtered_fig5(ros_context):
     assert turned < 0.01
     t_ref, p_ref, _ = run([0, 0, 0, 0, 0, 0], [0.0, 0.05, 0.0], 1.0)
     n = len(t_ref)
-    np.testing.assert_allclose(t[:n], t_ref)
+    np.testing.assert_array_equal(t[:n], t_ref)                         # the same steps: the same times
     assert np.abs(p[:n] - p_ref).max() < 2e-4
 
 
@@ -224,7 +225,10 @@ def test_rotation_about_the_translated_compliant_y_axis_is_filtered_eq24(ros_con
         # forbidden: about y_c through o_c (the goal is 2 cm higher and turned 0.1 rad)
         Ry = _rot([0, 1, 0], theta)
         goal = o_c + Ry @ (p0 - o_c)
-        assert goal[2] - p0[2] == pytest.approx(d * math.sin(theta), abs=1e-9)
+        # exactly d sin θ for p0 = S; p0 is S up to the controller's hold, which enters through
+        # sin θ and 1 − cos θ (a geometric band), + the rotation's rounding (Ry: 6 eps, product)
+        hold = np.abs(p0 - START).max()
+        assert goal[2] - p0[2] == pytest.approx(d * math.sin(theta), abs=2 * hold + 16 * EPS * (1 + d))
         system.publish_goal_pose(goal, spatial.matrix_to_quaternion(Ry @ R0))
         t, p = _positions(system, 1.0)
         assert np.linalg.norm(p - p0, axis=1).max() < 0.002
@@ -351,7 +355,7 @@ def test_bad_input_is_refused_and_the_robot_keeps_still(ros_context):
         assert list(system.controller.get_parameter('selection_vector').value) == Z_FORCE
         assert list(system.controller.get_parameter('stiffness').value) == [1500.0, 1500.0, 1500.0,
                                                                             200.0, 200.0, 200.0]
-        assert system.controller.get_parameter('damping_ratio').value == pytest.approx(0.7)
+        assert system.controller.get_parameter('damping_ratio').value == 0.7
         assert list(system.controller.get_parameter('compliant_frame').value) == [0.0] * 6
         rejected_before = system.sim.rejected_commands
         positions = []
@@ -370,7 +374,7 @@ def test_bad_input_is_refused_and_the_robot_keeps_still(ros_context):
         assert running.sum() > 500                         # the controller kept answering
         assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= limits + 1e-9)
         # the sim applied the controller's torques, not the refused ones
-        np.testing.assert_allclose(system.sim.command, tau[-1], atol=1e-3)
+        np.testing.assert_array_equal(system.sim.command, tau[-1])   # float64 through the topic: the same bits
     finally:
         system.close()
 

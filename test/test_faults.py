@@ -30,6 +30,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from geometry_msgs.msg import WrenchStamped
 
+from numerics import EPS
 from support import FORCE, PRESS_SIM, START, LogSpy, press_controller, sample
 
 from lwr_hybrid_control import experiment as ex
@@ -196,7 +197,7 @@ def test_ft_dropout_in_contact_freezes_the_force_loop_and_resumes_without_a_jump
                             lambda: (core.ft_stale, core.force_integral, _contact_z(system)))
         assert all(stale for stale, _, _ in probes)
         assert any('force loop frozen' in text for text in spy.texts())    # reported after 0.1 s
-        assert max(np.abs(integral - frozen_integral).max() for _, integral, _ in probes) < 1e-12
+        assert all(np.array_equal(integral, frozen_integral) for _, integral, _ in probes)   # held, untouched
         forces = np.array([force for _, _, force in probes])
         assert np.abs(forces - FORCE).max() < 1.0          # still 10 N: the goal is not acted on
         assert core.desired_wrench[2] == pytest.approx(2 * FORCE)   # though it has been taken
@@ -255,7 +256,7 @@ def test_joint_states_stop_and_resume(ros_context, monkeypatch):
         assert gates['joints'].dropped >= 3                     # re-published states, dropped
         assert len(_torques(system)) == n_sent                  # the controller sent nothing
         assert system.sim.physics.steps == steps                # lock-step: the plant waited
-        assert np.linalg.norm(_tcp(system) - p0) < 1e-9
+        np.testing.assert_array_equal(_tcp(system), p0)        # no step: the same state
         gates['joints'].closed = False
         t_resume = system.sim_time
         _run(system, t_resume + 0.2)                            # it picked up by itself
@@ -281,7 +282,8 @@ def test_joint_states_stop_and_resume(ros_context, monkeypatch):
         while system.sim.physics.steps < steps_blind + 40 and wall.monotonic() < deadline:
             system.executor.spin_once(timeout_sec=0.02)
         _spin_wall(system, 0.05)                                # nothing more comes
-        assert system.sim_time == pytest.approx(t_blind + 0.040, abs=1e-9)
+        # steps × period vs t + 0.04: one rounding of |t| each
+        assert system.sim_time == pytest.approx(t_blind + 0.040, abs=2 * EPS * (t_blind + 0.040))
         assert len(_torques(system)) - n_blind == 40            # only the held commands
         forces_blind = _contact_z(system)
         gates['joints'].closed = False

@@ -3,6 +3,10 @@ import numpy as np
 import pytest
 
 from lwr_hybrid_control.force import ForceController
+from numerics import EPS
+
+# Eq. 7-9 are elementwise (no BLAS): each step rounds Δf (1), K_p Δf (1), K_i Δf dt (2), the
+# integral's sum (1) and the output's (1), each by eps times the size of what it produces.
 
 Z = np.array([False, False, True, False, False, False])
 DT = 0.001
@@ -27,12 +31,12 @@ def test_eq_7_to_9_numbers():
     out = force.step(measured, desired, Z, DT)
     # Δf = 3 − 10 = −7;  P = 0.5 · −7 = −3.5;  Δf^Int = 10 · −7 · 0.001 = −0.07
     np.testing.assert_allclose(force.wrench_error, [6.0, 0, -7.0, 0, 0, 0])
-    np.testing.assert_allclose(force.integral, [0, 0, -0.07, 0, 0, 0], atol=1e-15)
-    np.testing.assert_allclose(out, [0, 0, -3.57, 0, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(force.integral, [0, 0, -0.07, 0, 0, 0], rtol=3 * EPS, atol=0)   # K_i Δf dt, + 0
+    np.testing.assert_allclose(out, [0, 0, -3.57, 0, 0, 0], rtol=0, atol=3 * EPS * 3.57 + 3 * EPS * 0.07)
     out = force.step(measured, desired, Z, DT)
-    np.testing.assert_allclose(out, [0, 0, -3.5 - 0.14, 0, 0, 0], atol=1e-14)
+    np.testing.assert_allclose(out, [0, 0, -3.5 - 0.14, 0, 0, 0], rtol=0, atol=4 * EPS * 3.64)   # 2 steps
     out = force.step(wrench(12.0), desired, Z, 2 * DT)                # Δf = +2 for 2 ms
-    np.testing.assert_allclose(out, [0, 0, 1.0 - 0.14 + 0.04, 0, 0, 0], atol=1e-14)
+    np.testing.assert_allclose(out, [0, 0, 1.0 - 0.14 + 0.04, 0, 0, 0], rtol=0, atol=6 * EPS * 1.0 + 6 * EPS * 0.14)
 
 
 def test_sign_no_contact_pushes_towards_the_plate():
@@ -64,8 +68,9 @@ def test_anti_windup_rule_exactly_as_printed(integral, delta_f, zeroed):
         assert out[2] == integral
         assert force.integral[2] == integral
     else:
-        assert out[2] == pytest.approx(0.5 * delta_f + integral + 10.0 * delta_f * DT, abs=1e-12)
-        assert force.integral[2] == pytest.approx(integral + 10.0 * delta_f * DT, abs=1e-12)
+        # one step on an integral of ~100 N: 4 roundings of ~100, on either side
+        assert out[2] == pytest.approx(0.5 * delta_f + integral + 10.0 * delta_f * DT, abs=8 * EPS * 105.0)
+        assert force.integral[2] == pytest.approx(integral + 10.0 * delta_f * DT, abs=6 * EPS * 105.0)
 
 
 def test_anti_windup_rule_per_axis_for_moments():
@@ -74,7 +79,7 @@ def test_anti_windup_rule_per_axis_for_moments():
     force.step(np.zeros(6), np.zeros(6), mask, DT)
     force.integral[:] = [0.0, 0.0, 0.0, 11.0, -11.0, 9.0]          # moment limit 10 Nm
     out = force.step(wrench(0.0, mx=1.0, my=-1.0, mz=1.0), np.zeros(6), mask, DT)
-    np.testing.assert_allclose(out[3:], [11.0, -11.0, 9.0 + 0.5 + 0.01])
+    np.testing.assert_allclose(out[3:], [11.0, -11.0, 9.0 + 0.5 + 0.01], rtol=6 * EPS)   # one step's roundings
 
 
 def test_contact_loss_with_anti_windup_holds_the_output_near_val_max():
@@ -90,8 +95,9 @@ def test_without_anti_windup_the_integral_is_unbounded():
     force = make(ki=20.0, anti_windup=False)
     for _ in range(5000):
         out = force.step(np.zeros(6), wrench(10.0), Z, DT)
-    assert force.integral[2] == pytest.approx(-20.0 * 10.0 * 5.0, rel=1e-9)   # −1000 N ≫ val_max
-    assert out[2] == pytest.approx(-1000.0 - 5.0, rel=1e-9)
+    # 5000 steps of 3 roundings each, every one below eps |final integral|
+    assert force.integral[2] == pytest.approx(-20.0 * 10.0 * 5.0, rel=3 * 5000 * EPS)   # −1000 N ≫ val_max
+    assert out[2] == pytest.approx(-1000.0 - 5.0, rel=3 * 5000 * EPS + 2 * EPS)
 
 
 def test_leaving_axis_is_bumpless_and_fades_with_the_time_constant():
@@ -100,10 +106,12 @@ def test_leaving_axis_is_bumpless_and_fades_with_the_time_constant():
         before = force.step(wrench(4.0), wrench(10.0), Z, DT)[2]
     none = np.zeros(6, dtype=bool)
     first = force.step(wrench(4.0), wrench(10.0), none, DT)[2]
-    assert first == pytest.approx(before * np.exp(-DT / 0.2), rel=1e-12)   # continuous, then decaying
+    # decay = exp(−dt/τ) (2 roundings), times the integral (1), + the output's sum (1); rel 4 eps
+    assert first == pytest.approx(before * np.exp(-DT / 0.2), rel=6 * EPS)   # continuous, then decaying
     for _ in range(199):
         out = force.step(wrench(4.0), wrench(10.0), none, DT)
-    assert out[2] == pytest.approx(before * np.exp(-0.2 / 0.2), rel=1e-9)   # e⁻¹ after one τ
+    # 200 factors exp(−dt/τ), each rounded (the factor's 2 and the product's 1), vs exp(−1) (1)
+    assert out[2] == pytest.approx(before * np.exp(-0.2 / 0.2), rel=3 * 200 * EPS + 3 * EPS)   # e⁻¹ after one τ
     for _ in range(800):
         out = force.step(wrench(4.0), wrench(10.0), none, DT)
     assert abs(out[2]) < abs(before) * np.exp(-4.9)
@@ -115,10 +123,10 @@ def test_entering_axis_is_bumpless():
     out = force.step(wrench(4.0), wrench(10.0), np.zeros(6, dtype=bool), DT)
     assert out[2] == 0.0
     out = force.step(wrench(4.0), wrench(10.0), Z, DT)       # the P term −3 would appear at once
-    assert out[2] == pytest.approx(10.0 * -6.0 * DT, abs=1e-12)   # only this step's integration
+    assert out[2] == pytest.approx(10.0 * -6.0 * DT, abs=6 * EPS * 0.06)   # only this step's integration
     for _ in range(100):
         out = force.step(wrench(4.0), wrench(10.0), Z, DT)
-    assert out[2] == pytest.approx(0.5 * -6.0 + force.integral[2])     # Eq. 9 again
+    assert out[2] == pytest.approx(0.5 * -6.0 + force.integral[2], abs=2 * EPS * abs(out[2]))     # Eq. 9 again
 
 
 def test_freeze_holds_the_integral_and_drops_the_p_term_then_resumes_without_a_jump():
@@ -130,7 +138,7 @@ def test_freeze_holds_the_integral_and_drops_the_p_term_then_resumes_without_a_j
         out = force.step(wrench(100.0), wrench(10.0), Z, DT, freeze=True)   # stale data ignored
         assert out[2] == held and force.integral[2] == held
     out = force.step(wrench(4.0), wrench(10.0), Z, DT)
-    assert out[2] == pytest.approx(held + 10.0 * -6.0 * DT, abs=1e-12)
+    assert out[2] == pytest.approx(held + 10.0 * -6.0 * DT, abs=6 * EPS * abs(out[2]))   # one step's roundings
 
 
 def test_gain_change_is_bumpless_and_reset_clears():
@@ -139,7 +147,8 @@ def test_gain_change_is_bumpless_and_reset_clears():
         before = force.step(wrench(4.0), wrench(10.0), Z, DT)[2]
     force.set_gains([2.0] * 6, [10.0] * 6, [100.0] * 3 + [10.0] * 3, True, 0.2)
     after = force.step(wrench(4.0), wrench(10.0), Z, DT)[2]
-    assert after == pytest.approx(before + 10.0 * -6.0 * DT, abs=1e-12)
+    # re-initialised integral (before − P, 1 rounding), one step (5) and the test's sum (1)
+    assert after == pytest.approx(before + 10.0 * -6.0 * DT, abs=7 * EPS * abs(before))
     force.reset()
     assert np.all(force.integral == 0.0)
     with pytest.raises(ValueError, match='force_kp'):
@@ -159,5 +168,7 @@ def test_rebase_keeps_the_physical_output():
     force.rebase(G)
     x_axis = np.array([True, False, False, False, False, False])
     after = force.step(wrench(fx=4.0), wrench(fx=10.0), x_axis, DT)
-    np.testing.assert_allclose(G @ before, [before[2], 0, 0, 0, 0, 0])
-    np.testing.assert_allclose(after, G @ before + [10.0 * -6.0 * DT, 0, 0, 0, 0, 0], atol=1e-12)
+    np.testing.assert_array_equal(G @ before, [before[2], 0, 0, 0, 0, 0])     # a permutation: exact
+    # re-initialised integral (1 rounding), one step (5) and the test's sum (1)
+    np.testing.assert_allclose(after, G @ before + [10.0 * -6.0 * DT, 0, 0, 0, 0, 0], rtol=0,
+                               atol=7 * EPS * abs(before[2]))

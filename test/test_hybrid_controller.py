@@ -15,6 +15,9 @@ from lwr_hybrid_control.hybrid_controller import ControllerConfig, HybridControl
 from lwr_hybrid_control.impedance import (cartesian_inertia, damping_design, impedance_torque, joint_limit_torque,
                                           pose_error)
 from lwr_hybrid_control.robot import RobotModel
+import pinocchio as pin
+from numerics import (EPS, MATRIX_TO_QUATERNION, QUATERNION_TO_MATRIX, assert_close, cond, fixed_point_error,
+                      log3_bound, norm, nullspace_bounds, product_error, solve_error)
 
 START = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])   # the simulator's initial posture
 DT = 0.001
@@ -37,6 +40,20 @@ NO_LEASH = {'setpoint_leash': 10.0, 'setpoint_leash_angle': 10.0}
 # the setpoint steps to the speed limits towards a single goal (no acceleration ramp): the tests
 # below were written for that profile; the ramp has its own tests
 STEP_TO_SPEED = {'max_linear_acceleration': 1e6, 'max_angular_acceleration': 1e6}
+def contraction(robot, q):
+    """An upper bound on L = |K⁻¹ ∂g/∂q|₂ of the q̄ iteration T(q) = θ − K⁻¹ g(q) near q: twice its
+    value at q (the iterates stay within 1e-3 rad, where ∂g/∂q changes by far less than that)."""
+    dg = pin.computeGeneralizedGravityDerivatives(robot.model, robot.model.createData(), np.asarray(q, float))
+    return 2 * float(np.linalg.norm(dg / robot.K[:, None], 2))
+
+
+def gravity_torque_bound(controller):
+    """|τ − g(q̄)| with nothing but gravity to hold: x̃ is p − x_d at rounding level (eps |p|,
+    and log3 of R R_dᵀ: 9 eps), K x̃ through Jᵀ, and the three sums of Eq. 10 (eps |g| each)."""
+    robot = controller.robot
+    x_tilde_bound = EPS * norm(controller.tcp_position) + log3_bound(0.0, 9 * EPS)
+    return (norm(robot.J) * max(controller.config.stiffness) * x_tilde_bound + 3 * EPS * norm(robot.g)
+            + product_error(robot.J.T, np.full(6, max(controller.config.stiffness) * x_tilde_bound)))
 
 
 def make(robot, **overrides):
@@ -73,6 +90,18 @@ def cartesian_wrench(controller, tau):
     return np.linalg.lstsq(robot.J.T, tau - robot.g, rcond=None)[0]
 
 
+def wrench_bound(controller, tau, F, setpoint_steps=0):
+    """Rounding of F = (Jᵀ)⁺ (τ − g) against its exact value: τ = g + Jᵀ F (Eq. 5, 9, 10) rounds
+    by γ₆ |Jᵀ| |F| plus eps (|τ| + |g|) for each of its sums and for τ − g (four), F's own frame
+    change (R, r x f) by 6 eps |F|; then the least-squares solve through Jᵀ. A setpoint that
+    travelled ``setpoint_steps`` rate-limited increments carries one rounding eps |x_d| per step,
+    times the stiffness."""
+    robot = controller.robot
+    rhs = product_error(robot.J.T, F) + 4 * EPS * (norm(tau) + norm(robot.g)) + 6 * EPS * norm(robot.J.T) * norm(F)
+    spring = setpoint_steps * EPS * norm(controller.setpoint_position) * max(controller.config.stiffness)
+    return solve_error(robot.J.T, F, rhs) + spring
+
+
 # ---------------------------------------------------------------------------- start and sign
 @pytest.mark.parametrize('selection', [[0] * 6, Z_FORCE, [1, 1, 1, 1, 1, 1]])
 def test_start_pose_without_goal_offset_gives_the_gravity_torque(robot, selection):
@@ -80,13 +109,17 @@ def test_start_pose_without_goal_offset_gives_the_gravity_torque(robot, selectio
     theta = equilibrium(robot)
     taus, _ = run(controller, theta, 20, measured_world=np.zeros(6))
     for tau in taus:
-        np.testing.assert_allclose(tau, robot.gravity(controller.q_bar), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(controller.q_bar, START, atol=1e-10)
+        assert_close(tau, robot.gravity(controller.q_bar), gravity_torque_bound(controller), 'τ = g')
+    # q̄'s contraction stops after a step < robot.q_bar_residual (its tolerance, 1e-10)
+    assert_close(controller.q_bar, START, fixed_point_error(robot.q_bar_residual + 2 * EPS * norm(theta),
+                                                            contraction(robot, START)), 'q̄')
     assert controller.fault_count == 0
-    # before any goal the goal is the reference pose: the start pose
+    # before any goal the goal is the reference pose: the start pose (through the filter: a
+    # pseudo-twist of zero; R to a quaternion and back)
     p, quaternion = controller.filtered_goal
-    np.testing.assert_allclose(p, controller.tcp_position, atol=1e-12)
-    np.testing.assert_allclose(spatial.quaternion_to_matrix(quaternion), controller.tcp_rotation, atol=1e-12)
+    assert_close(p, controller.tcp_position, 2 * EPS * norm(p), 'goal p')
+    assert_close(spatial.quaternion_to_matrix(quaternion), controller.tcp_rotation,
+                 2 * MATRIX_TO_QUATERNION + QUATERNION_TO_MATRIX + 9 * EPS, 'goal R')
 
 
 def test_force_goal_without_contact_presses_towards_the_plate(robot):
@@ -98,8 +131,9 @@ def test_force_goal_without_contact_presses_towards_the_plate(robot):
     F = cartesian_wrench(controller, taus[-1])
     assert controller.force.output[2] < 0 and controller.wrench_error[2] < 0
     assert F[2] < -5.0                      # P term alone is −0.5 · 10, plus the integral
-    np.testing.assert_allclose(F[2], controller.force.output[2], atol=1e-8)
-    np.testing.assert_allclose(F[[0, 1, 3, 4, 5]], 0.0, atol=1e-8)    # a pure force at the TCP
+    bound = wrench_bound(controller, taus[-1], F)
+    assert_close(F[2], controller.force.output[2], bound, 'F_z')
+    assert_close(F[[0, 1, 3, 4, 5]], 0.0, bound, 'F others')    # a pure force at the TCP
     # the TCP acceleration this torque produces points down too
     robot.update(controller.q_bar)
     assert (robot.J @ robot.M_inv @ (taus[-1] - robot.g))[2] < 0
@@ -110,7 +144,10 @@ def test_too_much_contact_force_makes_the_robot_back_off(robot):
     theta = equilibrium(robot)
     controller.set_goal_wrench([0, 0, 10.0, 0, 0, 0])
     taus, _ = run(controller, theta, 300, measured_world=[0, 0, 20.0, 0, 0, 0])   # plate pushes 20 N
-    np.testing.assert_allclose(controller.measured_wrench_compliant[:3], [0, 0, 20.0], atol=1e-9)
+    # base -> sensor (the test) -> compliant = base (the controller): two rotations by R_s (Pinocchio,
+    # orthonormal to 16 eps) and their products (9 eps), the moment's lever |p_s| (6 eps)
+    assert_close(controller.measured_wrench_compliant[:3], [0, 0, 20.0],
+                 (2 * 16 + 2 * 9 + 6) * EPS * 20.0 * (1 + norm(robot.p_sensor)), 'F_ext')
     assert cartesian_wrench(controller, taus[-1])[2] > 5.0
 
 
@@ -123,19 +160,33 @@ def test_force_about_the_compliant_origin_option(robot):
     taus, _ = run(controller, theta, 100, measured_world=np.zeros(6))
     F = cartesian_wrench(controller, taus[-1])
     f = np.array([0, 0, controller.force.output[2]])
-    np.testing.assert_allclose(F, np.concatenate((f, np.cross(-controller.tcp_position, f))), atol=1e-8)
+    assert_close(F, np.concatenate((f, np.cross(-controller.tcp_position, f))), wrench_bound(controller, taus[-1], F),
+                 'F')
 
 
 def test_nullspace_posture_task_exerts_no_cartesian_force(robot):
     """Posture away from the nullspace posture: a joint torque, but J̄ᵀ (τ − g) = 0 at the TCP."""
-    controller = make(robot, nullspace_posture=list(START + [0.3, 0, 0.3, 0, -0.2, 0, 0.1]),
-                      nullspace_posture_at_start=False, nullspace_stiffness=10.0, nullspace_damping=0.0)
+    posture = START + [0.3, 0, 0.3, 0, -0.2, 0, 0.1]
+    controller = make(robot, nullspace_posture=list(posture), nullspace_posture_at_start=False,
+                      nullspace_stiffness=10.0, nullspace_damping=0.0)
     taus, _ = run(controller, equilibrium(robot), 3)
     robot.update(controller.q_bar)
     tau_ns = taus[-1] - robot.g
     assert np.abs(tau_ns).max() > 0.5
     Lambda = np.linalg.inv(robot.J @ robot.M_inv @ robot.J.T)
-    np.testing.assert_allclose(Lambda @ robot.J @ robot.M_inv @ tau_ns, np.zeros(6), atol=1e-8)
+    assert_close(Lambda @ robot.J @ robot.M_inv @ tau_ns, np.zeros(6),
+                 _nullspace_force_bound(robot, -10.0 * (controller.q_bar - posture), taus[-1], Lambda), 'J̄ᵀ τ_ns')
+
+
+def _nullspace_force_bound(robot, tau_0, tau, Lambda_check):
+    """J̄ᵀ (τ − g) of a projected τ₀ (numerics.nullspace_bounds with the controller's Λ), plus
+    the rounding of τ = g + τ_ns, of τ − g and of the check's own product with its Λ."""
+    Lambda, _ = cartesian_inertia(robot.J, robot.M_inv)
+    tau_ns = tau - robot.g
+    bound = nullspace_bounds(robot.J, robot.M_inv, Lambda, tau_0, tau_ns)[1]
+    sums = 2 * EPS * (np.abs(tau) + np.abs(robot.g))
+    return (bound + norm(np.abs(Lambda_check) @ np.abs(robot.J) @ np.abs(robot.M_inv) @ sums)
+            + product_error(Lambda_check, robot.J, robot.M_inv, tau_ns))
 
 
 # ---------------------------------------------------------------------------- damper on ẋ − ẋ_d
@@ -173,13 +224,31 @@ def damping_wrench(controller):
     return F - np.asarray(controller.config.stiffness) * x_tilde
 
 
+def setpoint_twist_bound(controller, periods):
+    """|ẋ_d − [v_max u; w_max a]| after ``periods`` rate-limited steps of moving_setpoint: the step
+    is v_max dt along goal − x_d, whose direction carries the roundings of the goal (eps |p|) and of
+    every step (eps |p| each) over the distance left; the rotation's step is w_max dt along
+    log3(R_goal R_dᵀ), whose entries carry exp3 and the products (33 eps) per step, through log3
+    (sensitivity 1.5 + θ, θ <= π/2) over the angle left; + the step's own and 1/dt's roundings."""
+    n = periods + 1
+    distance_left = 1.0 - V_MAX * DT * periods
+    angle_left = 1.5 - W_MAX * DT * periods
+    linear = V_MAX * (6 * EPS + 2 * n * EPS * (norm(controller.setpoint_position) + 1.0) / distance_left)
+    angular = W_MAX * (6 * EPS + (42 + 33 * n) * EPS * (1.5 + 1.5) / angle_left)
+    return linear + angular
+
+
 def test_setpoint_twist_is_the_rate_limited_setpoint_change_per_period(robot):
     controller, _, x_dot_d = moving_setpoint(robot, 50)
-    np.testing.assert_allclose(controller.setpoint_twist, x_dot_d, rtol=0, atol=1e-9)
+    assert_close(controller.setpoint_twist, x_dot_d, setpoint_twist_bound(controller, 50), 'ẋ_d')
     position, rotation = controller.setpoint_position.copy(), controller.setpoint_rotation.copy()
     controller.step(equilibrium(robot), np.zeros(7), 51 * DT)
-    np.testing.assert_allclose((controller.setpoint_position - position) / DT, x_dot_d[:3], atol=1e-9)
-    np.testing.assert_allclose(spatial.log3(controller.setpoint_rotation @ rotation.T) / DT, x_dot_d[3:], atol=1e-9)
+    # x_d + step − x_d: two roundings of |x_d|, over dt
+    assert_close((controller.setpoint_position - position) / DT, x_dot_d[:3],
+                 setpoint_twist_bound(controller, 51) + 2 * EPS * norm(position) / DT, 'Δx_d / dt')
+    # exp3(step) R_d R_dᵀ: 33 + 9 eps entries, log3 of a small angle (numerics.log3_bound), over dt
+    assert_close(spatial.log3(controller.setpoint_rotation @ rotation.T) / DT, x_dot_d[3:],
+                 setpoint_twist_bound(controller, 51) + log3_bound(W_MAX * DT, 42 * EPS) / DT, 'ΔR_d / dt')
 
 
 def test_damper_acts_on_the_velocity_relative_to_the_moving_setpoint(robot):
@@ -188,9 +257,20 @@ def test_damper_acts_on_the_velocity_relative_to_the_moving_setpoint(robot):
     controller, theta_dot, x_dot_d = moving_setpoint(robot, 300)
     assert controller.config.track_setpoint_velocity            # the default
     robot.update(controller.q_bar)
-    np.testing.assert_allclose(robot.J @ theta_dot, x_dot_d, atol=1e-12)
-    np.testing.assert_allclose(controller.damped_twist, x_dot_d, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(damping_wrench(controller), np.zeros(6), atol=1e-8)
+    # θ̇ = J⁺ ẋ_d by SVD: J J⁺ ẋ_d = ẋ_d to 7 eps cond(J) |ẋ_d| (a consistent system), + J θ̇'s rounding
+    twist_error = 7 * EPS * cond(robot.J) * norm(x_dot_d) + product_error(robot.J, theta_dot)
+    assert_close(robot.J @ theta_dot, x_dot_d, twist_error, 'J θ̇')
+    # the low-pass after 299 updates: (T/(T + dt))²⁹⁹ of ẋ_d left, its recursion's rounding
+    # (3 eps per update, contracted: 3 eps (T + dt)/dt) and ẋ_d's own (setpoint_twist_bound)
+    a = 0.01 / (0.01 + DT)
+    feed_error = (a ** 299 + 3 * EPS / (1 - a)) * norm(x_dot_d) + setpoint_twist_bound(controller, 300)
+    assert_close(controller.damped_twist, x_dot_d, feed_error, 'low-passed ẋ_d')
+    # D_x (J θ̇ − ẋ_d^filtered): both errors through D_x, plus the wrench's recovery (wrench_bound)
+    Lambda, A = cartesian_inertia(robot.J, robot.M_inv)
+    D_x = damping_design(Lambda, controller.config.stiffness, controller.config.damping_ratio, A)
+    F = np.linalg.lstsq(robot.J.T, robot.g - controller.tau_ic, rcond=None)[0]
+    assert_close(damping_wrench(controller), np.zeros(6), norm(D_x) * (twist_error + feed_error)
+                 + wrench_bound(controller, controller.tau_ic, F), 'D (ẋ − ẋ_d)')
     # not trivially zero: the same motion with Eq. 5 as printed is damped by D_x J θ̇
     Lambda, A = cartesian_inertia(robot.J, robot.M_inv)
     D_x = damping_design(Lambda, controller.config.stiffness, controller.config.damping_ratio, A)
@@ -202,11 +282,17 @@ def test_without_tracking_the_damper_is_eq5_as_printed(robot):
     robot.update(controller.q_bar)
     Lambda, A = cartesian_inertia(robot.J, robot.M_inv)
     D_x = damping_design(Lambda, controller.config.stiffness, controller.config.damping_ratio, A)
-    np.testing.assert_allclose(damping_wrench(controller), D_x @ robot.J @ theta_dot, atol=1e-8)
+    F = np.linalg.lstsq(robot.J.T, robot.g - controller.tau_ic, rcond=None)[0]
+    assert_close(damping_wrench(controller), D_x @ robot.J @ theta_dot, wrench_bound(controller, controller.tau_ic, F)
+                 + 2 * product_error(D_x, robot.J, theta_dot), 'D_x J θ̇')
     x_tilde = pose_error(controller.tcp_position, controller.tcp_rotation, controller.setpoint_position,
                          controller.setpoint_rotation)
     expected = impedance_torque(robot.J, x_tilde, robot.J @ theta_dot, controller.config.stiffness, D_x, robot.g)
-    np.testing.assert_allclose(controller.tau_ic, expected, rtol=0, atol=1e-9)
+    # the same Eq. 5 twice: each rounds Jᵀ (K x̃ + D_x J θ̇) and its sums
+    spring_damper = (np.abs(np.asarray(controller.config.stiffness) * x_tilde)
+                     + np.abs(D_x) @ np.abs(robot.J @ theta_dot))
+    assert_close(controller.tau_ic, expected, 2 * (product_error(robot.J.T, spring_damper) + product_error(
+        D_x, robot.J, theta_dot) + 2 * EPS * norm(controller.tau_ic)), 'τ_ic')
 
 
 def test_velocity_feed_is_a_first_order_low_pass_of_the_setpoint_twist(robot):
@@ -215,9 +301,11 @@ def test_velocity_feed_is_a_first_order_low_pass_of_the_setpoint_twist(robot):
     T = 0.01
     controller, _, x_dot_d = moving_setpoint(robot, 7, setpoint_velocity_time_constant=T)
     # the first period (t = 0) anchors; the goal arrives before period 1 at t = DT
-    np.testing.assert_allclose(controller.damped_twist, x_dot_d * (1 - (T / (T + DT)) ** 7), atol=1e-12)
+    # 7 updates of 3 roundings each on |ẋ_d|, the test's power (7) and ẋ_d's own error
+    feed_error = (3 * 7 + 7) * EPS * norm(x_dot_d) + setpoint_twist_bound(controller, 7)
+    assert_close(controller.damped_twist, x_dot_d * (1 - (T / (T + DT)) ** 7), feed_error, 'v₇')
     controller, _, x_dot_d = moving_setpoint(robot, 7, setpoint_velocity_time_constant=0.0)
-    np.testing.assert_allclose(controller.damped_twist, x_dot_d, atol=1e-12)     # T = 0: unfiltered
+    assert_close(controller.damped_twist, x_dot_d, feed_error, 'T = 0')     # T = 0: unfiltered
 
 
 def test_setpoint_twist_has_no_component_along_a_force_axis(robot):
@@ -228,7 +316,9 @@ def test_setpoint_twist_has_no_component_along_a_force_axis(robot):
     for _ in range(20):
         run(controller, theta, 1, t0=controller._last_time + DT)
         assert controller.setpoint_twist[2] == 0.0 and controller.damped_twist[2] == 0.0
-    assert np.linalg.norm(controller.setpoint_twist[:2]) == pytest.approx(V_MAX, abs=1e-9)
+    # v_max dt along the filtered direction: its norm to 4 eps, ÷ dt (2), the step's rounding of |x_d|
+    assert np.linalg.norm(controller.setpoint_twist[:2]) == pytest.approx(
+        V_MAX, abs=6 * EPS * V_MAX + 2 * EPS * norm(controller.setpoint_position) / DT)
 
 
 # ---------------------------------------------------------------------------- joint-limit avoidance
@@ -248,9 +338,12 @@ def test_joint_limit_term_exerts_no_cartesian_force(robot):
     delta = taus[100.0][-1] - taus[0.0][-1]
     assert np.abs(delta).max() > 1.0                               # Nm: the term is active
     Lambda = np.linalg.inv(robot.J @ robot.M_inv @ robot.J.T)
-    np.testing.assert_allclose(Lambda @ robot.J @ robot.M_inv @ delta, np.zeros(6), atol=1e-8)
-    # it pushes q1 away from its upper limit: the projected torque accelerates q1 downwards
     tau_limit = joint_limit_torque(controller.q_bar, robot.lower_limits + 0.25, robot.upper_limits - 0.25, 100.0)
+    # Δτ = P τ_l: bounded as one projection, plus the other run's τ (the difference of two τ)
+    bound = _nullspace_force_bound(robot, tau_limit, taus[100.0][-1], Lambda) + _nullspace_force_bound(
+        robot, np.zeros(7), taus[0.0][-1], Lambda)
+    assert_close(Lambda @ robot.J @ robot.M_inv @ delta, np.zeros(6), bound, 'J̄ᵀ Δτ')
+    # it pushes q1 away from its upper limit: the projected torque accelerates q1 downwards
     assert tau_limit[0] < 0 and (robot.M_inv @ delta)[0] < 0
 
 
@@ -291,10 +384,15 @@ def test_goal_offset_along_a_force_axis_produces_no_impedance_force(robot):
         taus, _ = run(controller, theta, 600, t0=DT, measured_world=np.zeros(6))
         forces[name] = cartesian_wrench(controller, taus[-1])
         if name == 'z force':   # the filtered goal and the setpoint keep the reference z
-            np.testing.assert_allclose(controller.filtered_goal[0], start_p + [0.05, 0, 0], atol=1e-12)
-            np.testing.assert_allclose(controller.setpoint[0], start_p + [0.05, 0, 0], atol=1e-12)
-    np.testing.assert_allclose(forces['motion'], [75.0, 0, 150.0, 0, 0, 0], atol=1e-6)   # −K x̃
-    np.testing.assert_allclose(forces['z force'], [75.0, 0, 0.0, 0, 0, 0], atol=1e-6)
+            # the goal's sum, the filter's difference, projection (0/1 in base axes) and sum: 4 eps |p|
+            goal_error = 4 * EPS * norm(start_p + offset)
+            assert_close(controller.filtered_goal[0], start_p + [0.05, 0, 0], goal_error, 'filtered goal')
+            # the setpoint reached it after rate-limited steps (then copied), each step rounding eps |p|
+            assert_close(controller.setpoint[0], start_p + [0.05, 0, 0], goal_error + 600 * EPS * norm(start_p),
+                         'setpoint')
+    bound = max(wrench_bound(controller, F, F, setpoint_steps=600) for F in forces.values())
+    assert_close(forces['motion'], [75.0, 0, 150.0, 0, 0, 0], bound, 'motion')   # −K x̃
+    assert_close(forces['z force'], [75.0, 0, 0.0, 0, 0, 0], bound, 'z force')
 
 
 def test_setpoint_is_rate_limited(robot):
@@ -304,7 +402,9 @@ def test_setpoint_is_rate_limited(robot):
     p0, quaternion = controller.tcp_pose
     controller.set_goal_pose(p0 + [0.0, 0.2, 0.0], quaternion)
     run(controller, theta, 100, t0=DT)
-    np.testing.assert_allclose(controller.setpoint[0], p0 + [0.0, 0.01, 0.0], atol=1e-12)   # 0.1 m/s · 0.1 s
+    # 100 steps of 0.1 mm, each rounding the sum (eps |x_d|) and the step (4 eps of 0.1 mm)
+    assert_close(controller.setpoint[0], p0 + [0.0, 0.01, 0.0], 100 * EPS * (norm(p0) + 0.01) + EPS * norm(p0),
+                 'setpoint')   # 0.1 m/s · 0.1 s
 
 
 def test_goal_in_the_compliant_frame(robot):
@@ -313,9 +413,11 @@ def test_goal_in_the_compliant_frame(robot):
     run(controller, equilibrium(robot), 1)
     controller.set_goal_pose([0.01, 0.02, 0.03], [0, 0, 0, 1], frame='compliant')
     p_c, R_c = spatial.pose_from_xyzrpy(frame)
-    assert np.allclose(controller._goal_position, p_c + R_c @ [0.01, 0.02, 0.03])
+    # p_c + R_c v on both sides: the product and the sum (R_c's entries: rpy, 6 eps)
+    assert_close(controller._goal_position, p_c + R_c @ [0.01, 0.02, 0.03],
+                 2 * (product_error(R_c, [0.01, 0.02, 0.03]) + 6 * EPS * 0.04 + EPS * norm(p_c)), 'goal in Σ_c')
     controller.set_goal_wrench([1, 2, 3, 0.1, 0.2, 0.3], frame='compliant')
-    np.testing.assert_allclose(controller.filtered_wrench, np.zeros(6), atol=1e-12)   # s = 0: no force axis
+    np.testing.assert_array_equal(controller.filtered_wrench, np.zeros(6))   # s = 0: P_a = 0, exactly nothing
 
 
 def test_goals_beyond_the_core_limits_are_refused_and_the_last_good_goal_stays(robot):
@@ -379,7 +481,12 @@ def test_measured_wrench_is_brought_to_the_compliant_frame(robot):
     controller.step(theta, np.zeros(7), 0.0)
     p_c, R_c = spatial.pose_from_xyzrpy(frame)
     expected = kinestatic.change_wrench_frame(w_sensor, robot.R_sensor, robot.p_sensor, R_c, p_c)
-    np.testing.assert_allclose(controller.measured_wrench_compliant, expected, atol=1e-12)
+    # two evaluations of one frame change: R_cᵀ R_s (16 eps rotations, 9 eps product), the lever
+    # p_s − p_c (eps |p|) in r x f (6 eps), each on |w| (1 + |r|)
+    lever = norm(robot.p_sensor - p_c)
+    change = ((2 * 16 + 2 * 9) * EPS * (1 + lever) + 6 * EPS * lever + EPS * (norm(robot.p_sensor) + norm(p_c))) * norm(
+        w_sensor) * (1 + lever)
+    assert_close(controller.measured_wrench_compliant, expected, 2 * change, 'F_ext in Σ_c')
 
 
 def test_tool_weight_compensation(robot):
@@ -389,7 +496,12 @@ def test_tool_weight_compensation(robot):
     f = robot.R_sensor.T @ (0.3 * np.array([0, 0, -9.81]))         # a hanging tool reads its weight
     controller.set_measured_wrench(np.concatenate((f, np.cross([0, 0, 0.08], f))), DT)
     controller.step(theta, np.zeros(7), DT)
-    np.testing.assert_allclose(controller.measured_wrench_compliant, np.zeros(6), atol=1e-12)
+    # the weight m g in sensor axes twice (test, controller: R_sᵀ, 9 eps + R_s's 16 eps), the
+    # moment com x f (3 eps), their difference (eps), then the frame change to Σ_c (as above)
+    weight = 0.3 * 9.81
+    lever = norm(robot.p_sensor)
+    bound = 2 * ((16 + 9 + 3 + 1) * EPS * weight * (1 + 0.08)) * (1 + lever) + EPS * weight * (1 + lever)
+    assert_close(controller.measured_wrench_compliant, np.zeros(6), bound, 'weight removed')
 
 
 # ---------------------------------------------------------------------------- continuity
@@ -445,7 +557,8 @@ def test_axis_leaving_the_force_subspace_fades(robot):
     held = controller.force.output[2]
     controller.configure({'selection_vector': [0] * 6})
     run(controller, theta, 200, t0=t, measured_world=np.zeros(6))     # 0.2 s = one fade time
-    assert controller.force.output[2] == pytest.approx(held * np.exp(-1.0), rel=0.02)
+    # 200 factors exp(−dt/τ), each rounded (3 eps) (test_force), vs exp(−1)
+    assert controller.force.output[2] == pytest.approx(held * np.exp(-1.0), rel=(3 * 200 + 4) * EPS)
 
 
 # ---------------------------------------------------------------------------- F/T staleness
@@ -476,7 +589,7 @@ def test_no_data_at_all_is_stale(robot):
     controller.set_goal_wrench([0, 0, 10.0, 0, 0, 0])
     taus, _ = run(controller, equilibrium(robot), 50)
     assert controller.ft_stale
-    np.testing.assert_allclose(taus[-1], robot.gravity(controller.q_bar), atol=1e-9)
+    assert_close(taus[-1], robot.gravity(controller.q_bar), gravity_torque_bound(controller), 'τ = g (stale)')
 
 
 # ---------------------------------------------------------------------------- configure / goals
@@ -535,15 +648,23 @@ def test_good_configure_takes_effect(robot):
     run(controller, theta, 1)
     controller.set_goal_pose(controller.tcp_position + [0, 0, 0.01], controller.tcp_pose[1])
     taus, t = run(controller, theta, 100, t0=DT)
-    np.testing.assert_allclose(cartesian_wrench(controller, taus[-1])[2], 15.0, atol=1e-6)
+    F = cartesian_wrench(controller, taus[-1])
+    assert_close(F[2], 15.0, wrench_bound(controller, taus[-1], F, setpoint_steps=100), 'K_z 1 cm')
     controller.configure({'stiffness': [1500.0, 1500.0, 500.0, 200.0, 200.0, 200.0]})
     # ramped over impedance_ramp_time T (0.5 s): one period later K_z = 1500 - 1000 DT / T
     ramp_time = controller.config.impedance_ramp_time
+    periods = round(ramp_time / DT)
+    # the ramp's K_z: at most a rounding of |K| per period of it (an increment or a blend) and 4
+    # for the blend's own arithmetic, times x̃ = 0.01 m
+    ramp = (periods + 4) * EPS * 1500.0 * 0.01
     taus, t = run(controller, theta, 1, t0=t)
-    np.testing.assert_allclose(cartesian_wrench(controller, taus[-1])[2], (1500.0 - 1000.0 * DT / ramp_time) * 0.01,
-                               atol=1e-6)
-    taus, _ = run(controller, theta, round(ramp_time / DT), t0=t)
-    np.testing.assert_allclose(cartesian_wrench(controller, taus[-1])[2], 5.0, atol=1e-6)
+    F = cartesian_wrench(controller, taus[-1])
+    assert_close(F[2], (1500.0 - 1000.0 * DT / ramp_time) * 0.01,
+                 wrench_bound(controller, taus[-1], F, setpoint_steps=101) + ramp, 'K_z ramping')
+    taus, _ = run(controller, theta, periods, t0=t)
+    F = cartesian_wrench(controller, taus[-1])
+    assert_close(F[2], 5.0, wrench_bound(controller, taus[-1], F, setpoint_steps=101 + periods) + ramp,
+                 'K_z after the ramp')
     assert controller.config.stiffness == (1500.0, 1500.0, 500.0, 200.0, 200.0, 200.0)
 
 
@@ -579,8 +700,12 @@ def test_non_unit_quaternion_is_normalised(robot):
     quaternion = np.array([0.1, 0.2, 0.3, 0.9])
     for scale in (3.0, 1e300):       # 1e300: its norm overflows; was refused as a 'zero' quaternion
         controller.set_goal_pose([-0.5, 0.1, 0.5], scale * quaternion)
-        np.testing.assert_allclose(controller.filtered_goal[1], quaternion / np.linalg.norm(quaternion),
-                                   atol=1e-12)
+        # normalised (7 eps), to R (16), through the filter (a zero rotation of the pseudo-twist
+        # would be exact; here the goal's own: log3/exp3 of R R_refᵀ, 36 + 24 + 2 · 9 eps) and back
+        # to a quaternion (MATRIX_TO_QUATERNION); the test's own normalisation (7 eps)
+        assert_close(controller.filtered_goal[1], quaternion / np.linalg.norm(quaternion),
+                     2 * 7 * EPS + QUATERNION_TO_MATRIX + (36 + 24 + 18 + 24 * 2.5) * EPS + MATRIX_TO_QUATERNION,
+                     'normalised goal')
 
 
 def test_non_finite_inputs_hold_the_last_good_torque(robot):
@@ -645,12 +770,15 @@ def test_torques_are_finite_and_within_limits_for_any_state_and_goal(robot, data
 def test_common_projector_spans_the_shared_directions():
     from lwr_hybrid_control.task_transition import common_projector as _common_projector
     e = np.eye(3)
-    np.testing.assert_allclose(_common_projector(e[:, [2]], e[:, [0, 2]]), np.diag([0.0, 0.0, 1.0]), atol=1e-12)
-    np.testing.assert_allclose(_common_projector(e[:, [0, 1]], e[:, [2]]), np.zeros((3, 3)), atol=1e-12)
-    np.testing.assert_allclose(_common_projector(e, e[:, :0]), np.zeros((3, 3)))
+    # an SVD of Aᵀ B (backward stable: U orthonormal to 6 · 3 eps), U's columns through A and
+    # C Cᵀ (9 eps each): 3 (18 + 9 + 9) eps on entries <= 1; R's own 6 eps (rpy) through A
+    bound = 3 * (18 + 9 + 9) * EPS + 2 * 6 * EPS
+    assert_close(_common_projector(e[:, [2]], e[:, [0, 2]]), np.diag([0.0, 0.0, 1.0]), bound, 'z ∩ xz')
+    np.testing.assert_array_equal(_common_projector(e[:, [0, 1]], e[:, [2]]), np.zeros((3, 3)))   # cos 0: none
+    np.testing.assert_array_equal(_common_projector(e, e[:, :0]), np.zeros((3, 3)))
     R = spatial.rpy_to_matrix([0.0, 0.0, 0.5])                 # x-y plane turned about z
-    np.testing.assert_allclose(_common_projector(e[:, [0, 1]], R[:, [0, 1]]), np.diag([1.0, 1.0, 0.0]), atol=1e-9)
-    np.testing.assert_allclose(_common_projector(e[:, [0]], R[:, [0]]), np.zeros((3, 3)), atol=1e-12)
+    assert_close(_common_projector(e[:, [0, 1]], R[:, [0, 1]]), np.diag([1.0, 1.0, 0.0]), bound, 'xy ∩ Rxy')
+    np.testing.assert_array_equal(_common_projector(e[:, [0]], R[:, [0]]), np.zeros((3, 3)))   # cos 0.5 rad: none
 
 
 def test_a_task_change_keeps_the_setpoint_offset_along_common_force_axes_and_hands_the_rest_to_the_force_law(robot):
@@ -672,13 +800,19 @@ def test_a_task_change_keeps_the_setpoint_offset_along_common_force_axes_and_han
     setpoint = controller.setpoint_position.copy()
     controller.configure({'selection_vector': [1, 0, 1, 0, 0, 0]})
     reference = np.asarray(controller.kinestatic_filter.reference_position)
-    np.testing.assert_allclose(controller.setpoint_position, [controller.tcp_position[0], setpoint[1], setpoint[2]],
-                               atol=1e-12)
-    np.testing.assert_allclose(reference[:2], controller.tcp_position[:2], atol=1e-12)
-    assert reference[2] == pytest.approx(setpoint[2], abs=1e-12)
-    np.testing.assert_allclose(controller.kinestatic_filter.reference_rotation, controller.tcp_rotation, atol=1e-9)
+    # reference = p + P_common (x_d − p), and x_d's hand-over along x: the common projector's
+    # rounding (test above) on the offset, and the sums
+    bound = 3 * (18 + 9 + 9) * EPS * norm(setpoint - controller.tcp_position) + 2 * EPS * norm(controller.tcp_position)
+    assert_close(controller.setpoint_position, [controller.tcp_position[0], setpoint[1], setpoint[2]], bound,
+                 'setpoint hand-over')
+    assert_close(reference[:2], controller.tcp_position[:2], bound, 'reference x, y')
+    assert reference[2] == pytest.approx(setpoint[2], abs=bound)
+    # the rotation re-anchored the same way on log3(R_d Rᵀ) (no rotational force axis: the TCP's),
+    # exp3 back: log3/exp3 rounding (numerics.log3_bound, 24 + 9 eps)
+    assert_close(controller.kinestatic_filter.reference_rotation, controller.tcp_rotation,
+                 log3_bound(0.0, 33 * EPS) + 33 * EPS, 'reference R')
     controller.configure({'selection_vector': [0] * 6})
-    np.testing.assert_allclose(controller.setpoint_position[[0, 2]], controller.tcp_position[[0, 2]], atol=1e-12)
+    assert_close(controller.setpoint_position[[0, 2]], controller.tcp_position[[0, 2]], bound, 'x, z leave')
     assert controller.setpoint_position[1] == setpoint[1]
 
 

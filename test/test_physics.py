@@ -12,6 +12,7 @@ import pytest
 from lwr_hybrid_control import resources, spatial
 from lwr_sim import physics
 from lwr_sim.physics import LwrPhysics, SimConfig
+from numerics import EPS
 
 G = 9.81
 
@@ -27,7 +28,8 @@ def _world_force(p, wrench):
 
 # ---------------------------------------------------------------------------- model vs Pinocchio
 def test_link_dynamics_and_frames_match_pinocchio(plant):
-    """M(q) (link block), g(q), lwr_tcp and lwr_ft_sensor poses agree with Pinocchio to 1e-9."""
+    """M(q) (link block), g(q), lwr_tcp and lwr_ft_sensor poses agree with Pinocchio: to the
+    rotor bodies' mass (the model's one difference) and both libraries' rounding."""
     pm = pin.buildModelFromUrdf(resources.urdf_path())
     pd = pm.createData()
     m = plant.model
@@ -36,6 +38,14 @@ def test_link_dynamics_and_frames_match_pinocchio(plant):
     tcp_frame, sensor_frame = pm.getFrameId('lwr_tcp'), pm.getFrameId('lwr_ft_sensor')
     rng = np.random.default_rng(7)
     M = np.zeros((m.nv, m.nv))
+    # the 7 rotor bodies of physics.ROTOR_MASS (1e-12 kg) within the reach (1.35 m) of every
+    # axis: Σ m_r r² in M, Σ m_r |g| r in g (a modelling difference, not rounding)
+    reach, weight_scale = 1.35, sum(m.body_mass) * G * 1.35
+    rotor_inertia = 7 * physics.ROTOR_MASS * reach ** 2
+    rotor_weight = 7 * physics.ROTOR_MASS * G * reach
+    # the two libraries' rounding: CRBA / RNEA over 7 bodies (42 eps of |M|, of Σ m |g| r), and
+    # forward kinematics over 7 joints + 3 frames (10 × 25 eps on |p| + 1 m), for each of them
+    fk = 2 * 10 * 25 * EPS * (reach + 1.0)
     for _ in range(15):
         q = rng.uniform(plant.joint_lower_limits, plant.joint_upper_limits)
         d.qpos[:] = 0.0
@@ -46,23 +56,25 @@ def test_link_dynamics_and_frames_match_pinocchio(plant):
         mujoco.mj_fullM(m, d, M)
         Mp = pin.crba(pm, pd, q)
         Mp = np.triu(Mp) + np.triu(Mp, 1).T
-        assert np.abs(M[np.ix_(link, link)] - Mp).max() < 1e-9
+        assert np.abs(M[np.ix_(link, link)] - Mp).max() <= rotor_inertia + 2 * 42 * EPS * np.abs(Mp).max()
         # rotors: armature only, coupling to the links only through the 1e-12 kg rotor bodies
-        assert np.allclose(np.diag(M[np.ix_(rotor, rotor)]), plant.config.rotor_inertia, atol=1e-9)
-        assert np.abs(M[np.ix_(link, rotor)]).max() < 1e-9
+        rotor_diagonal = np.diag(M[np.ix_(rotor, rotor)])
+        assert (np.abs(rotor_diagonal - plant.config.rotor_inertia).max()
+                <= rotor_inertia + 4 * EPS * rotor_diagonal.max())
+        assert np.abs(M[np.ix_(link, rotor)]).max() <= rotor_inertia
         gp = pin.computeGeneralizedGravity(pm, pd, q)
-        assert np.abs(d.qfrc_bias[link] - gp).max() < 1e-9
-        assert np.abs(plant.gravity_torques(q) - gp).max() < 1e-9
+        assert np.abs(d.qfrc_bias[link] - gp).max() <= rotor_weight + 2 * 42 * EPS * weight_scale
+        assert np.abs(plant.gravity_torques(q) - gp).max() <= rotor_weight + 2 * 42 * EPS * weight_scale
         pin.framesForwardKinematics(pm, pd, q)
         tcp = pd.oMf[tcp_frame]
         sensor = pd.oMf[sensor_frame]
-        assert np.abs(d.xpos[plant._tcp_id] - tcp.translation).max() < 1e-9
-        assert np.abs(d.xmat[plant._tcp_id].reshape(3, 3) - tcp.rotation).max() < 1e-9
-        assert np.abs(d.site_xpos[plant._site_id] - sensor.translation).max() < 1e-9
-        assert np.abs(d.site_xmat[plant._site_id].reshape(3, 3) - sensor.rotation).max() < 1e-9
+        assert np.abs(d.xpos[plant._tcp_id] - tcp.translation).max() <= fk
+        assert np.abs(d.xmat[plant._tcp_id].reshape(3, 3) - tcp.rotation).max() <= fk
+        assert np.abs(d.site_xpos[plant._site_id] - sensor.translation).max() <= fk
+        assert np.abs(d.site_xmat[plant._site_id].reshape(3, 3) - sensor.rotation).max() <= fk
         J = plant.tcp_jacobian(q)
         Jp = pin.computeFrameJacobian(pm, pd, q, tcp_frame, pin.LOCAL_WORLD_ALIGNED)
-        assert np.abs(J - Jp).max() < 1e-9
+        assert np.abs(J - Jp).max() <= 2 * fk              # axes and levers from the FK, crossed
 
 
 def test_model_structure(plant):
@@ -71,20 +83,21 @@ def test_model_structure(plant):
     link, rotor = plant.link_dofs, plant.rotor_dofs
     for array in (m.dof_damping, m.dof_frictionloss, m.dof_armature):
         assert np.all(array[link] == 0.0)
-    assert np.allclose(m.dof_armature[rotor], plant.config.rotor_inertia)
-    assert np.allclose(m.dof_damping[rotor], plant.config.motor_viscous_friction)
-    assert np.allclose(m.dof_frictionloss[rotor], plant.config.motor_coulomb_friction)
+    np.testing.assert_array_equal(m.dof_armature[rotor], plant.config.rotor_inertia)       # copied numbers
+    np.testing.assert_array_equal(m.dof_damping[rotor], plant.config.motor_viscous_friction)
+    np.testing.assert_array_equal(m.dof_frictionloss[rotor], plant.config.motor_coulomb_friction)
     assert np.all(m.jnt_limited[m.dof_jntid[link]])
-    assert np.allclose(plant.torque_limits, [176, 176, 100, 100, 100, 38, 38])
+    np.testing.assert_array_equal(plant.torque_limits, [176, 176, 100, 100, 100, 38, 38])
     colliding = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) for i in range(m.ngeom)
                  if m.geom_contype[i] or m.geom_conaffinity[i]]
     assert colliding == []                        # no automatic contacts: only the explicit pair
     assert m.npair == 1 and {m.pair_geom1[0], m.pair_geom2[0]} == {plant._ball_geom,
                                                                   plant._plate_geom}
     assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
-    assert m.geom_size[plant._ball_geom][0] == pytest.approx(0.015)
+    assert m.geom_size[plant._ball_geom][0] == 0.015
     ball = plant.data.geom_xpos[plant._ball_geom]
-    assert np.allclose(ball, plant.tcp_pose()[0], atol=1e-12)
+    # the ball's and the TCP's placement: MuJoCo's forward kinematics of one chain, each rounded
+    np.testing.assert_allclose(ball, plant.tcp_pose()[0], rtol=0, atol=2 * 10 * 25 * EPS * (1.35 + 1.0))
     # tendon k: theta_k with +1, q_k with -1
     for k in range(7):
         adr, num = m.tendon_adr[k], m.tendon_num[k]
@@ -188,13 +201,17 @@ def test_gravity_torques_through_elastic_joints_hold_still(q0):
     p = LwrPhysics()
     p.reset(q0)
     g = p.gravity_torques(p.q0)
-    assert np.allclose(p.tau_J, g, atol=1e-9)                  # Eq. 3 at rest = gravity
-    assert np.allclose(p.theta - p.q, g / p.joint_stiffness, atol=1e-12)
+    # θ₀ = q₀ + g/K rounds by eps |θ₀|; θ − q by eps |θ| again; K (θ − q) once more (eps |g|)
+    theta_rounding = 2 * EPS * np.abs(p.theta)
+    np.testing.assert_allclose(p.tau_J, g, rtol=0,
+                               atol=(p.joint_stiffness * theta_rounding).max() + 2 * EPS * np.abs(g).max())
+    np.testing.assert_allclose(p.theta - p.q, g / p.joint_stiffness, rtol=0, atol=theta_rounding.max() + EPS * np.abs(
+        g / p.joint_stiffness).max())                          # Eq. 3 at rest = gravity
     for _ in range(2000):
         p.step(g)
     assert np.abs(p.q - p.q0).max() < 1e-4
     assert np.abs(p.q_dot).max() < 1e-4
-    assert p.time == pytest.approx(2.0, abs=1e-12)
+    assert p.time == pytest.approx(2.0, abs=EPS * 2.0)         # steps * control_period: one rounding
 
 
 def _expm(A):
@@ -316,7 +333,7 @@ def test_step_validates_and_clips():
         p.step([0, 0, 0, float('inf'), 0, 0, 0])
     assert p.steps == 0
     p.step(np.full(7, 1e4))
-    assert np.allclose(p.data.ctrl[p._motor_ids], p.torque_limits)
+    np.testing.assert_array_equal(p.data.ctrl[p._motor_ids], p.torque_limits)       # clipped: the limits
 
 
 # ---------------------------------------------------------------------------- F/T sensor
@@ -615,6 +632,7 @@ def test_ik_reaches_pose_and_refuses_unreachable(plant):
     pose = np.r_[pos, spatial.matrix_to_rpy(R)]
     p = LwrPhysics(SimConfig(initial_tcp_pose=pose))
     got_pos, quat = p.tcp_pose()
+    # solve_ik's own acceptance (position 1e-6 m, orientation 1e-5 rad), an algorithm's tolerance
     assert np.abs(got_pos - pos).max() < 1e-6
     assert np.linalg.norm(spatial.log3(spatial.quaternion_to_matrix(quat).T @ R)) < 1e-5
     assert np.all(p.q >= p.joint_lower_limits) and np.all(p.q <= p.joint_upper_limits)
@@ -626,7 +644,7 @@ def test_runtime_setters():
     p = LwrPhysics()
     tau_before = p.tau_J
     p.set_joint_elasticity(stiffness=2 * np.array(p.config.joint_stiffness))
-    assert np.allclose(p.tau_J, 2 * tau_before)
+    np.testing.assert_array_equal(p.tau_J, 2 * tau_before)    # at rest: (2 K)(θ − q), × 2 is exact
     with pytest.raises(ValueError):
         p.set_joint_elasticity(damping=[-1.0] * 7)
     with pytest.raises(ValueError):
@@ -637,5 +655,6 @@ def test_runtime_setters():
         p.set_disturbance([0.0, float('nan'), 0, 0, 0, 0])
     p.set_surface(True, [0.1, 0.2, 0.3, 0.0, 0.0, np.pi / 2])
     enabled, pose = p.surface
-    assert enabled and np.allclose(pose, [0.1, 0.2, 0.3, 0.0, 0.0, np.pi / 2])
-    assert np.allclose(p.data.mocap_pos[p._plate_mocap], [0.1, 0.2, 0.3])
+    assert enabled
+    np.testing.assert_array_equal(pose, [0.1, 0.2, 0.3, 0.0, 0.0, np.pi / 2])      # kept as given
+    np.testing.assert_array_equal(p.data.mocap_pos[p._plate_mocap], [0.1, 0.2, 0.3])

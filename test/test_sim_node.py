@@ -10,6 +10,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from numerics import EPS
+
 from lwr_sim.sim_node import SimNode, make_node
 
 PERIOD_NS = 1_000_000
@@ -81,14 +83,14 @@ def test_lockstep_echo_controller_holds_still_one_period_per_command(ros_context
     assert steps == sim.accepted_commands and 0 <= peer.sent - steps <= 2
     # /clock every clock_period (config default 10 ms = 10 periods), on the period grid
     every = 10
-    assert sim.get_parameter('clock_period').value == pytest.approx(every * PERIOD_NS * 1e-9)
+    assert sim.get_parameter('clock_period').value == pytest.approx(every * PERIOD_NS * 1e-9, rel=2 * EPS)
     clock = np.array(peer.clock)
     diffs = np.diff(clock)
     assert set(diffs.tolist()) <= {0, every * PERIOD_NS}  # 0 only for a kick-off re-publish
     assert np.all(clock % (every * PERIOD_NS) == 0)
     assert np.count_nonzero(diffs == every * PERIOD_NS) >= steps // every - 2
     assert clock[-1] <= steps * PERIOD_NS and clock[-1] >= (steps - every - 5) * PERIOD_NS
-    assert sim.physics.time == pytest.approx(steps * 1e-3, abs=1e-12)
+    assert sim.physics.time == pytest.approx(steps * 1e-3, rel=EPS)       # steps × period: one rounding
     # gravity torques through the elastic joints: the arm holds still (link truth topic)
     q = np.array(peer.links[-1].position)
     assert np.abs(q - sim.physics.q0).max() < 1e-4
@@ -276,11 +278,11 @@ def test_realtime_factor_change_moves_the_timer_and_the_schedule_together(ros_co
         result, = sim.set_parameters([Parameter('real_time_factor', value=2.0)])
         assert result.successful, result.reason
         assert sim._pace_timer.timer_period_ns == 500_000
-        assert sim._schedule.period == pytest.approx(5e-4, abs=1e-15)
+        assert sim._schedule.period == pytest.approx(5e-4, rel=EPS)        # 1e-3 / 2: one rounding
         assert sim._schedule.anchor_wall is None
         result, = sim.set_parameters([Parameter('real_time_factor', value=0.0)])
         assert not result.successful and 'real_time_factor' in result.reason
         assert sim._pace_timer.timer_period_ns == 500_000
-        assert sim._schedule.period == pytest.approx(5e-4)
+        assert sim._schedule.period == pytest.approx(5e-4, rel=EPS)
     finally:
         sim.destroy_node()

@@ -50,12 +50,13 @@ def quaternion(msg):
 
 
 def assert_on_path(node, trajectory, messages):
-    """Every message is the core's sample at its own path time."""
+    """Every message is the core's sample at its own path time (float64 in the message: the
+    same numbers, bit for bit)."""
     for msg in messages:
         t = node.path_time(stamp(msg))
         expected = trajectory.sample(t)
-        np.testing.assert_allclose(position(msg), expected.position, atol=1e-12)
-        np.testing.assert_allclose(quaternion(msg), expected.quaternion, atol=1e-12)
+        np.testing.assert_array_equal(position(msg), expected.position)
+        np.testing.assert_array_equal(quaternion(msg), expected.quaternion)
 
 
 @pytest.fixture
@@ -204,7 +205,7 @@ def test_sim_time_waits_for_the_clock(system, ros_context):
         assert_on_path(node, node.trajectory, listener.messages)
         first = listener.messages[0]
         if node.path_time(stamp(first)) <= 0.0:  # within the start delay: holding S
-            np.testing.assert_allclose(position(first), TABLE_I_WAYPOINTS[0], atol=1e-12)
+            np.testing.assert_array_equal(position(first), TABLE_I_WAYPOINTS[0])   # S held: a copy
     finally:
         executor.remove_node(clock_node)
         clock_node.destroy_node()
