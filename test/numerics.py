@@ -51,11 +51,19 @@ def product_error(*factors):
 
 
 def log3_bound(angle, entry_error=24 * EPS):
-    """|log3(R) − exact| for R's entries off by ``entry_error`` (<= 24 eps, test_spatial): the
-    angle and axis read through 1/sin θ beyond π/2, plus log3's own 36 eps (test_spatial)."""
-    sensitivity = 1.0 / np.sin(angle) if angle > np.pi / 2 else 1.0
-    return (36 * EPS + entry_error * (1.5 + angle)) * sensitivity
-
+    """|log3(R) − exact| for R's entries off by ``entry_error`` (24 eps: an exp3, test_spatial),
+    following Pinocchio's log3: θ = acos((tr R − 1)/2) (cos off by 1.5 e + 3 eps), v = θ/sin θ ×
+    unskew(R) (off by e + eps): |δv| <= |sin θ − θ cos θ| / sin²θ (1.5 e + 3 eps) + θ/sin θ (e + eps)
+    + 3 eps θ, which grows as π/sin²θ towards π; within cos θ < −1 + eps^(1/3) (θ > π − 3.5e-3) it
+    reads the axis from R + Rᵀ instead (well conditioned: 64 (e + eps) θ)."""
+    e = entry_error
+    if np.cos(angle) < -1.0 + EPS ** (1.0 / 3.0):
+        return 64 * (e + EPS) * max(angle, 1.0)
+    if angle < 1e-4:                                    # (sin θ − θ cos θ)/sin²θ ≈ θ/3, θ/sin θ ≈ 1
+        return angle / 3 * (1.5 * e + 3 * EPS) + (e + EPS) * (1 + angle) + 3 * EPS * angle
+    sin, cos = np.sin(angle), np.cos(angle)
+    return (abs(sin - angle * cos) / sin ** 2 * (1.5 * e + 3 * EPS) + angle / sin * (e + EPS)
+            + 3 * EPS * angle)
 
 
 def fixed_point_error(step, lipschitz):

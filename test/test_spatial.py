@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lwr_hybrid_control import spatial
-from numerics import EPS, MATRIX_TO_QUATERNION, QUATERNION_TO_MATRIX, assert_close, norm, product_error
+from numerics import EPS, MATRIX_TO_QUATERNION, QUATERNION_TO_MATRIX, assert_close, log3_bound, norm, product_error
 
 # Rounding of the small fixed formulas (Eigen/Pinocchio, entries of size <= 1): numerics
 TO_MATRIX = QUATERNION_TO_MATRIX
@@ -154,21 +154,14 @@ def test_log3_exp3():
     for _ in range(100):
         axis = rng.normal(size=3)
         vector = axis / np.linalg.norm(axis) * rng.uniform(0.0, np.pi - 1e-3)
-        assert_close(spatial.log3(spatial.exp3(vector)), vector, log3_exp3_bound(np.linalg.norm(vector)),
+        # exp3 rounds R's entries by 24 eps (Rodrigues), log3 reads them back (numerics.log3_bound)
+        assert_close(spatial.log3(spatial.exp3(vector)), vector, log3_bound(np.linalg.norm(vector), 24 * EPS),
                      'log3(exp3(v))')
     for q in random_quaternions(50, seed=4):
         R = spatial.quaternion_to_matrix(q)
-        # log3 of R (its entries off by TO_MATRIX < the 24 eps of exp3's), exp3 back: |∂ exp3| <= 1
-        bound = log3_exp3_bound(np.linalg.norm(spatial.log3(R))) + 24 * EPS
+        # log3 of R (its entries off by TO_MATRIX), exp3 back (|∂ exp3| <= 1, its own 24 eps)
+        bound = log3_bound(np.linalg.norm(spatial.log3(R)), TO_MATRIX) + 24 * EPS
         assert_close(spatial.exp3(spatial.log3(R)), R, bound, 'exp3(log3(R))')
-
-
-def log3_exp3_bound(angle):
-    """|log3(exp3(v)) − v| for |v| = angle: exp3's entries (Rodrigues: θ, n = v/θ, n nᵀ, cos, sin,
-    1 − cos; up to 24 eps on entries <= 2) give the angle to 3 · 24 / 2 eps and the axis to 24 θ eps,
-    read through 1/sin θ beyond π/2 (log3 divides the skew part by sin θ; 10³ at π − 1e-3)."""
-    sensitivity = 1.0 / np.sin(angle) if angle > np.pi / 2 else 1.0
-    return (36 + 24 * angle) * EPS * sensitivity
 
 
 def test_validate_rotation_refuses():
