@@ -575,9 +575,12 @@ def test_filter_pose_is_idempotent_and_unit_invariant(selection, o_c, R_c, p_ref
     # plus the first's itself and the second's
     first, second = filter_pose_bound(f, p, R), filter_pose_bound(f, position, rotation)
     angle = np.linalg.norm(spatial.log3(R @ R_ref.T))
-    gain = norm(f.P_B_base) * max(1.0, 1 / np.sin(angle) if angle > np.pi / 2 else 1.0) * max(scale, 1 / scale)
-    assert_close(again[0], position, (gain + 1) * max(first) + second[0], 'F(F(p))')
-    assert_close(again[1], rotation, (gain + 1) * max(first) + second[1], 'F(F(R))')
+    # the first pass's (δp, δR) enter the second's pseudo-twist as (δp, s δR / sin θ beyond π/2),
+    # through P_B_base, and come out as δp and (… ) / s
+    sensitivity = 1 / np.sin(angle) if angle > np.pi / 2 else 1.0
+    delta_T = norm(f.P_B_base) * (first[0] + scale * sensitivity * first[1])
+    assert_close(again[0], position, delta_T + first[0] + second[0], 'F(F(p))')
+    assert_close(again[1], rotation, delta_T / scale + first[1] + second[1], 'F(F(R))')
     # Eq. 16 scaling never changes the filtered pose for the elementary task model
     other = unit.filter_pose(p, R)
     unit_bound = filter_pose_bound(unit, p, R)
