@@ -104,10 +104,18 @@ def projector_error(A, M):
     return norm(A) * delta_X + product_error(A, X) + EPS * norm(np.abs(A) @ np.abs(X))
 
 
-def inverse_error(A):
-    """Bound on |fl(inv(A)) − A⁻¹|_F (LU with partial pivoting, backward stable): n eps cond(A) |A⁻¹|."""
+def inverse_error_matrix(A):
+    """Componentwise bound on |fl(inv(A)) − A⁻¹| (LU with partial pivoting, no growth: |L̂| |Û|
+    ~ |A|; Higham Ch. 14): n eps |A⁻¹| |A| |A⁻¹|. For a twist transform K = [R, [d]x R; 0, R] it
+    grows as |d|, where the normwise n eps cond(K) |K⁻¹| grows as |d|³ (3000x more at 140)."""
     A = np.asarray(A, dtype=float)
-    return A.shape[0] * EPS * cond(A) * norm(np.linalg.inv(A))
+    X = np.abs(np.linalg.inv(A))
+    return A.shape[0] * EPS * X @ np.abs(A) @ X
+
+
+def inverse_error(A):
+    """|inverse_error_matrix(A)|_F."""
+    return norm(inverse_error_matrix(A))
 
 
 def solve_error(A, x, rhs_error=0.0):

@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 
 from lwr_hybrid_control import kinestatic as kin
 from lwr_hybrid_control import spatial
-from numerics import EPS, assert_close, cond, inverse_error, log3_bound, norm, product_error, projector_error
+from numerics import (EPS, assert_close, cond, inverse_error, inverse_error_matrix, log3_bound, norm, product_error,
+                      projector_error)
 
 I6 = np.eye(6)
 INSERTION = [1, 1, 0, 1, 1, 0]  # Eq. 17: motion along and about z, wrench in the x-y plane
@@ -430,8 +431,9 @@ def base_projector_error(f):
     and inv(K)'s through the other factors, and the product's."""
     d = (f.compliant_position - f.reference_position) / f.length_scale
     K = kin.twist_transform(f.compliant_rotation, d)
-    return (norm(K) * projector_error(f.B, kin.metric_matrix(f.metric_name)) * norm(inv(K))
-            + norm(K) * norm(f.P_B) * inverse_error(K) + product_error(K, f.P_B, inv(K)))
+    # componentwise: |K| |K⁻¹| and |K| |P_B| |δK⁻¹| grow as the lever |d| / s, not as its cube
+    return (projector_error(f.B, kin.metric_matrix(f.metric_name)) * norm(np.abs(K) @ np.abs(inv(K)))
+            + norm(np.abs(K) @ np.abs(f.P_B) @ inverse_error_matrix(K)) + product_error(K, f.P_B, inv(K)))
 
 
 def filter_pose_bound(f, position, rotation):
