@@ -134,8 +134,8 @@ def nullspace_bounds(J, M_inv, Lambda, tau_0, tau, inverse_error=None):
     Each stage y₁ = M⁻¹ τ₀, y₂ = J y₁, y₃ = Λ y₂, τ = τ₀ − Jᵀ y₃ rounds by at most γ_n |A| |y|
     (componentwise, Higham Eq. 3.13); its error reaches J M⁻¹ τ through the exact sensitivity
     (−J, −Λ⁻¹ Λ = −I, −Λ⁻¹, J M⁻¹). Λ = (Λ⁻¹ + E)⁻¹ from a backward-stable eigh of the rounded
-    Λ⁻¹ = J M⁻¹ Jᵀ, |E| <= 6 eps |Λ⁻¹| + γ₁₄ | |J| |M⁻¹| |Jᵀ| |, adds E Λ y₂ = E y₃; the check's
-    own product adds its rounding. J̄ᵀ τ is Λ times the same. ``inverse_error`` bounds (|.|,
+    Λ⁻¹ = J M⁻¹ Jᵀ (6 eps |Λ⁻¹| normwise, γ₁₄ |J| |M⁻¹| |Jᵀ| componentwise), adds E Λ y₂ = E y₃;
+    the check's own product adds its rounding. J̄ᵀ τ is Λ times the same. ``inverse_error`` bounds (|.|,
     componentwise) the difference between the M⁻¹ τ used for τ and ``M_inv``."""
     aJ, aM, aL = np.abs(J), np.abs(M_inv), np.abs(Lambda)
     Lambda_inv = J @ M_inv @ J.T
@@ -149,12 +149,20 @@ def nullspace_bounds(J, M_inv, Lambda, tau_0, tau, inverse_error=None):
     d2 = 7 * EPS * aJ @ np.abs(y1)
     d3 = 6 * EPS * aL @ np.abs(y2)
     d4 = 6 * EPS * aJ.T @ np.abs(y3) + EPS * (np.abs(tau_0) + np.abs(y4))
-    E = 6 * EPS * norm(Lambda_inv) + 14 * EPS * norm(aJ @ aM @ aJ.T)
-    acceleration = (norm(aJ @ d1 + d2 + np.abs(Lambda_inv) @ d3 + aJ @ aM @ d4) + E * norm(y3)
+    # Λ's error E Λ y₂ = E y₃: eigh's backward error is normwise (6 eps |Λ⁻¹| |y₃|), the rounding of
+    # Λ⁻¹ = J M⁻¹ Jᵀ componentwise (γ₁₄ |J| |M⁻¹| |Jᵀ| |y₃|)
+    E_normwise = 6 * EPS * norm(Lambda_inv) * norm(y3)
+    E_vector = 14 * EPS * (aJ @ aM @ aJ.T) @ np.abs(y3)
+    # sensitivities as |product| (|A δ| <= |A| |δ| for the actual matrix A): the light wrist's large
+    # entries of M⁻¹ meet its small Cartesian inertia inside the product, not in |J| |M⁻¹| |Jᵀ| ...
+    JM = np.abs(J @ M_inv)
+    LJ, LJM = np.abs(Lambda @ J), np.abs(Lambda @ J @ M_inv)
+    JtL, JtLJ = np.abs(J.T @ Lambda), np.abs(J.T @ Lambda @ J)
+    acceleration = (norm(aJ @ d1 + d2 + np.abs(Lambda_inv) @ d3 + JM @ d4 + E_vector) + E_normwise
                     + product_error(J, M_inv, tau))
-    force = (norm(aL @ (aJ @ d1 + d2) + d3 + aL @ aJ @ aM @ d4) + norm(aL) * E * norm(y3)
+    force = (norm(LJ @ d1 + aL @ d2 + d3 + LJM @ d4 + aL @ E_vector) + norm(Lambda) * E_normwise
              + product_error(Lambda, J, M_inv, tau))
-    torque = norm(aJ.T @ (aL @ (aJ @ d1 + d2) + d3) + d4) + norm(aJ) * norm(aL) * E * norm(y3)
+    torque = norm(JtLJ @ d1 + JtL @ d2 + aJ.T @ d3 + d4 + JtL @ E_vector) + norm(J.T @ Lambda) * E_normwise
     return acceleration, force, torque
 
 
