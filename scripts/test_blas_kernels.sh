@@ -12,7 +12,7 @@ PYTHON="${LWR_VENV:-$ROOT/.venv}/bin/python"
 cd "$ROOT"
 FILES="test/test_impedance.py test/test_kinestatic.py test/test_robot.py test/test_force.py test/test_spatial.py
        test/test_hybrid_controller.py test/test_physics.py test/test_trajectory.py test/test_pacing.py
-       test/test_throttle.py"
+       test/test_throttle.py test/test_impedance_ramp.py"
 KERNELS="${LWR_BLAS_KERNELS:-Haswell SkylakeX Zen Sandybridge Nehalem Prescott}"
 CORENAME='import ctypes, glob, os, numpy
 lib = ctypes.CDLL(glob.glob(os.path.join(os.path.dirname(numpy.__file__), os.pardir, "numpy.libs",
