@@ -222,19 +222,27 @@ def test_main_spins_and_exits_cleanly_on_ctrl_c():
     env['PYTHONPATH'] = os.pathsep.join(
         [os.path.dirname(os.path.dirname(os.path.abspath(__file__)))]
         + ([env['PYTHONPATH']] if env.get('PYTHONPATH') else []))
+    env['PYTHONUNBUFFERED'] = '1'
     process = subprocess.Popen(
         [sys.executable, '-m', 'lwr_hybrid_control.trajectory_node',
          '--ros-args', '-p', 'segment_duration:=0.5'],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
     try:
-        deadline = time.monotonic() + 4.0
-        time.sleep(1.5)
+        # Ctrl-C once it runs (it logs its path), not after a fixed wall time: on a loaded machine
+        # the signal then landed in the imports, before any handler of the node's main
+        deadline = time.monotonic() + 120.0
+        for line in process.stdout:
+            lines.append(line)
+            if '0.5 s per segment' in line or time.monotonic() > deadline:
+                break
         process.send_signal(signal.SIGINT)
-        out, err = process.communicate(timeout=max(0.5, deadline - time.monotonic()))
+        out, _ = process.communicate(timeout=60.0)
     finally:
         if process.poll() is None:
             process.kill()
             process.communicate()
-    assert process.returncode == 0, err
-    assert 'Traceback' not in err, err
-    assert '0.5 s per segment' in out + err
+    output = ''.join(lines) + out
+    assert process.returncode == 0, output
+    assert 'Traceback' not in output, output
+    assert '0.5 s per segment' in output
