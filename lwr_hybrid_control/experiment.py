@@ -520,7 +520,7 @@ def main(argv=None):
     rclpy.init(context=context)
     if not args.verbose:
         _set_node_log_level(LoggingSeverity.WARN)
-    print(f"{len(names)} experiment{'s' if len(names) != 1 else ''} (the paper's Sec. V and the transitions of a user's task)"
+    print(f"{len(names)} experiment{'s' if len(names) != 1 else ''}"
           f"{' (shortened)' if args.short else ''}, lock-step on simulated time", flush=True)
     results, failed = {}, []
     try:
