@@ -217,10 +217,9 @@ class ControllerNode(Node):
         coerce_overrides(self, _DECLARED_TYPES)      # -p stiffness:="[1500, ...]" means doubles
         defaults = resources.load_node_parameters('controller.yaml', 'controller')
         for name in _PARAMETERS:
-            default = defaults[name]
-            if default == [] and _PARAMETERS[name][0] == ParameterType.PARAMETER_DOUBLE_ARRAY:
-                default = Parameter.Type.DOUBLE_ARRAY  # an empty list carries no type of its own
-            self.declare_parameter(name, default, _descriptor(name))
+            # every parameter with a value (a parameter declared by type only, unset, empties
+            # `ros2 param dump`: rclpy answers a get of all names with nothing)
+            self.declare_parameter(name, defaults[name], _descriptor(name))
         config = ControllerConfig(**{name: self._value(name) for name in _PARAMETERS})
         self._robot = RobotModel(joint_stiffness=config.joint_stiffness)
         self._core = HybridController(self._robot, config)
