@@ -233,6 +233,8 @@ controller:
     # the 10 ms average (the Sec. V-C set-ups: 78 N raw / 31 N for 10 N unbounded, at 0.12 m/s); the
     # 4 cm to the plate then take ~1.6 s. 0 = no bound (the force law as printed).
     max_approach_speed: 0.02
+    # Also the push back along the setpoint's lead above which the leash (below) takes a stalled
+    # TCP for a press on a surface, not for a goal out of reach.
     approach_contact_force: 1.0
     # Rate limit of the desired wrench F_d towards the filtered goal wrench: N/s for the force,
     # Nm/s for the moment (one value for both).

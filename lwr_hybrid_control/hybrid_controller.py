@@ -401,6 +401,7 @@ class HybridController:
         self._wrench_moving = False
         self.setpoint_twist = np.zeros(6)           # ẋ_d of the last period, base axes [v; w]
         self.damped_twist = np.zeros(6)             # ẋ_d low-passed: what the damper subtracts
+        self._release_twist = np.zeros(6)           # the part of ẋ_d that is a release's shaping
         self._setpoint_moved = False
         self._twist_active = False                  # damped_twist may be non-zero
         self._twist_blend_end = -math.inf           # until then the feed is blended (task change)
@@ -520,6 +521,7 @@ class HybridController:
             self._leash = SetpointLeash(config.setpoint_leash, config.setpoint_leash_angle)
         else:
             self._leash.set_limits(config.setpoint_leash, config.setpoint_leash_angle)
+        self._leash.contact_force = config.approach_contact_force
         task_filter = new_filter if new_filter is not None else old_filter
         coordinates = _force_coordinates(task_filter)        # None: the axes of Σ_c (selection vector)
         if coordinates is None:
@@ -899,10 +901,21 @@ class HybridController:
             goal_p, goal_R = self.filtered_goal_position, self.filtered_goal_rotation
         goal_p = self._workspace.limit_goal(goal_p, goal_R)       # beyond reach: the nearest within
         old_p, old_R = self.setpoint_position, self.setpoint_rotation
+        last_p, last_R = old_p, old_R
         twist = self.setpoint_twist                   # still last period's ẋ_d
+        release_twist = self._release_twist
+        last_twist = twist if not release_twist.any() else twist - release_twist
+        release_twist[:] = 0.0
+        if self._release_ramp is not None:            # the release's shaping, taken as it is
+            shift, turn = self._release_ramp.take_shift()
+            old_p = old_p + shift
+            if turn.any():
+                old_R = pin.exp3(turn) @ old_R
+            if dt > 0.0:
+                release_twist[:3], release_twist[3:] = shift / dt, turn / dt
         delta = goal_p - old_p
         distance = math.sqrt(float(delta @ delta))
-        reach = self._limited_speed(stream.moving, twist[:3], self._v_max, self._a_max, distance, dt) * dt
+        reach = self._limited_speed(stream.moving, last_twist[:3], self._v_max, self._a_max, distance, dt) * dt
         if distance > reach:
             position = old_p + delta * (reach / distance)
             at_goal = False
@@ -911,7 +924,7 @@ class HybridController:
             at_goal = True
         e = pin.log3(goal_R @ old_R.T)
         angle = math.sqrt(float(e @ e))
-        reach_r = self._limited_speed(stream.moving, twist[3:], self._w_max, self._alpha_max, angle, dt) * dt
+        reach_r = self._limited_speed(stream.moving, last_twist[3:], self._w_max, self._alpha_max, angle, dt) * dt
         if self._coordinates is not None and (distance > reach or angle > reach_r):
             # a general task model may couple translation and rotation (a screw): both move by the
             # same fraction of the way, so the setpoint stays on the consistent path (each limit
@@ -929,7 +942,7 @@ class HybridController:
             rotation = goal_R.copy()
         leashed_p, leashed_R = self._leash.apply(position, rotation, old_p, old_R, self.tcp_position,
                                                  self.tcp_rotation, None if self._compliant_is_base else self._R_c,
-                                                 dt, self._v_max * dt, self._w_max * dt)
+                                                 dt, self._v_max * dt, self._w_max * dt, self._leash_force())
         if self._leash.holding:
             at_goal = False
             if leashed_R is not rotation:
@@ -938,8 +951,8 @@ class HybridController:
         limited = self._workspace.limit_setpoint(position, rotation, old_p, old_R)
         if limited is not position:                  # the wrist point swung outward on a turn
             position, at_goal = limited, False
-        twist[:3] = position - old_p
-        twist[3:] = e
+        twist[:3] = position - last_p
+        twist[3:] = e if old_R is last_R else pin.log3(rotation @ last_R.T)
         self.setpoint_position, self.setpoint_rotation = position, rotation
         if stream.moving:
             at_goal = False                           # the target moves on
@@ -955,9 +968,15 @@ class HybridController:
         held off by a joint limit); out of reach, the shortening leash moves x_d again."""
         p, R = self.setpoint_position, self.setpoint_rotation
         self._leash.apply(p, R, p, R, self.tcp_position, self.tcp_rotation,
-                          None if self._compliant_is_base else self._R_c, dt, self._v_max * dt, self._w_max * dt)
+                          None if self._compliant_is_base else self._R_c, dt, self._v_max * dt, self._w_max * dt,
+                          self._leash_force())
         if self._leash.holding:
             self._setpoint_at_goal = False
+
+    def _leash_force(self):
+        """The last measured force on the tool in Σ_c's axes for the leash's contact check, None
+        without F/T data."""
+        return None if self._measured_sensor is None else self.measured_wrench_compliant
 
     @staticmethod
     def _limited_speed(streaming, last_twist, speed_max, acceleration_max, distance, dt):
@@ -996,7 +1015,8 @@ class HybridController:
             remaining = self._twist_blend_end - time
             if remaining > T:
                 T = remaining
-            v += (dt / (T + dt)) * (self.setpoint_twist - v)
+            # a release's shaping is no motion of the task (ReleaseRamp): not fed to the damper
+            v += (dt / (T + dt)) * (self.setpoint_twist - self._release_twist - v)
         self._twist_active = self._setpoint_moved or float(v @ v) > 1e-24
         return v
 

@@ -56,6 +56,7 @@ class SetpointLeash:
         self._scale = 1.0                 # the leash's length now / its length
         self._goal = None                 # the goal the report is about
         self._last_tcp = None
+        self.contact_force = 1.0          # N: a push back this large along the lead is a contact
         self.set_limits(length, angle)
         self.set_motion_axes(np.ones(6, dtype=bool))
 
@@ -114,7 +115,7 @@ class SetpointLeash:
         return turn
 
     def apply(self, position, rotation, previous_position, previous_rotation, tcp_position, tcp_rotation,
-              R_c, dt, max_step=math.inf, max_turn=math.inf):
+              R_c, dt, max_step=math.inf, max_turn=math.inf, measured_force=None):
         """x_d's new (position, rotation), moved from (``previous_position``,
         ``previous_rotation``) by the rate limiter, restrained so that its lead over the TCP along
         the motion axes of Σ_c (:meth:`set_motion_axes`; ``R_c`` Σ_c's rotation in base axes, None
@@ -122,6 +123,10 @@ class SetpointLeash:
         turned from force to motion control 0.2 m from x_d after a contact loss) is not pulled in:
         the rate limiter takes it in towards the goal, as without the leash. Out of reach, the
         leash shortens and draws x_d in, at most ``max_step`` m and ``max_turn`` rad per period.
+        ``measured_force`` (3, Σ_c axes; None = no data): the environment's force on the tool. A
+        TCP stalled by a surface that pushes back against the lead with at least
+        ``contact_force`` is pressing, not short of a goal out of reach: a motion goal behind
+        a surface is how an impedance controller presses (up to K_x times the leash).
         Returns the inputs themselves when the leash is slack."""
         holding = far = False
         if self.out_of_reach:                      # shorten to RESTING_LEAD, or lengthen back
@@ -159,6 +164,11 @@ class SetpointLeash:
         if far and not holding:                  # short of x_d: counts only while the TCP stalls
             moved = None if last_tcp is None or dt <= 0.0 else tcp_position - last_tcp
             far = moved is not None and float(moved @ moved) < (STALLED_SPEED * dt) ** 2
+            if far and measured_force is not None and self._any_translation and size > 0.0:
+                # ... and not held by a surface it presses on (the push back along the lead)
+                push_back = -float(lead[0] * measured_force[0] + lead[1] * measured_force[1]
+                                   + lead[2] * measured_force[2]) / size
+                far = push_back < self.contact_force
         far = holding or far
         self.holding = holding
         self.held_for = self.held_for + dt if far else 0.0

@@ -340,26 +340,50 @@ class ReleaseRamp:
     e^(−t/T) A₀ + (1 − e^(−t/T)) K (g − x₀): it moves monotonically from the press the old task
     had to the new task's equilibrium — also when the new goal presses itself (a motion goal into
     the surface), where the spring would otherwise build up within a few periods at
-    max_linear_speed while the force law still pushes. Ends when the remaining offset is below
-    1e-9 m (rad)."""
+    max_linear_speed while the force law still pushes. The setpoint follows the shaping exactly
+    (:meth:`take_shift`), and its velocity from the shaping is no setpoint motion for the damper
+    (neither for the inertia feed-forward): both would act on the blend, not on a motion of the
+    task. Ends when the remaining offset is below 1e-9 m (rad)."""
 
-    __slots__ = ('leaving_t', 'leaving_r', 'start_position', 'start_rotation', 'start_time', 'time_constant')
+    __slots__ = ('leaving_t', 'leaving_r', 'start_position', 'start_rotation', 'start_time', 'time_constant',
+                 '_offset', '_turn', '_applied_offset', '_applied_turn')
 
     def __init__(self, leaving, start_position, start_rotation, start_time, time_constant):
         self.leaving_t, self.leaving_r = leaving
         self.start_position, self.start_rotation = start_position.copy(), start_rotation.copy()
         self.start_time, self.time_constant = start_time, time_constant
+        self._offset = self._turn = None            # the shaping of the last target()
+        self._applied_offset = self._applied_turn = None     # the part the setpoint has taken
 
     def target(self, goal_position, goal_rotation, time):
         """(position, rotation, done) of the shaped goal at ``time``."""
         decay = np.exp(-max(time - self.start_time, 0.0) / self.time_constant) if self.time_constant > 0.0 else 0.0
-        offset = decay * (self.leaving_t @ (self.start_position - goal_position))
+        full = self.leaving_t @ (self.start_position - goal_position)
+        offset = decay * full
         position = goal_position + offset
         done = float(offset @ offset) < 1e-18
         if self.leaving_r.any():
-            turn = decay * (self.leaving_r @ pin.log3(self.start_rotation @ goal_rotation.T))
+            full_turn = self.leaving_r @ pin.log3(self.start_rotation @ goal_rotation.T)
+            turn = decay * full_turn
             rotation = pin.exp3(turn) @ goal_rotation
             done = done and float(turn @ turn) < 1e-18
         else:
+            full_turn = turn = np.zeros(3)
             rotation = goal_rotation
+        if self._applied_offset is None:        # at the hand-over the setpoint sat at the TCP there
+            self._applied_offset, self._applied_turn = full, full_turn
+        self._offset, self._turn = offset, turn
         return position, rotation, done
+
+    def take_shift(self):
+        """(translation, rotation vector) by which the shaping moved since the last call: the
+        setpoint takes it as it is, outside its rate and acceleration limits (the target's start
+        at the hand-over's TCP and its exponential approach are the release itself). Rate-limited,
+        the setpoint lagged the exponential by up to 2 mm in the first 50 ms (2 m/s²), while the
+        force law's output faded on the clock: the press dipped by 1 N; and its velocity, fed to
+        the damper, pushed 2.4 N over the new equilibrium 0.18 s later."""
+        if self._offset is None:
+            return np.zeros(3), np.zeros(3)
+        shift, turn = self._offset - self._applied_offset, self._turn - self._applied_turn
+        self._applied_offset, self._applied_turn = self._offset, self._turn
+        return shift, turn

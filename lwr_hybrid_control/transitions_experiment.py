@@ -136,9 +136,12 @@ def run(context, output_dir=None, progress=None):
     orientation = list(ex.ORIENTATION_PRESS)
     controller = system.controller
 
-    def press_goal():          # phase B: a motion goal 2 cm into the plate below the TCP
+    def press_goal():          # phase B: the motion goal of phase A, 2 cm into the plate below the TCP
+        # x, y stay the goal's (S): the TCP's own x, y lie ~1 mm off it (the lateral spring holds
+        # 1.5 N against the model's errors), and a goal there moved the setpoint 1 mm sideways in
+        # 30 ms at the switch, which coupled a 0.9 N dip and rebound into the press
         p = physics.tcp_pose()[0]
-        system.publish_goal_pose([float(p[0]), float(p[1]), float(p[2]) - PRESS_DEPTH], orientation)
+        system.publish_goal_pose([float(ex.START[0]), float(ex.START[1]), float(p[2]) - PRESS_DEPTH], orientation)
 
     events = [
         (PHASES['A touch'], lambda: system.set_parameters(controller, selection_vector=Z_FORCE)),

@@ -98,6 +98,26 @@ def test_restrained_or_stalled_short_for_half_a_second_the_goal_is_out_of_reach(
     assert not moving.out_of_reach
 
 
+def test_a_tcp_stalled_by_a_surface_it_presses_on_is_not_out_of_reach():
+    """x_d 3 cm behind a surface the TCP rests on (a motion goal into a plate: how an impedance
+    controller presses): with the surface pushing back along the lead by at least contact_force
+    (1 N) the stall is a press, never reported, for any time; without the push back (or a push
+    across the lead, or below the threshold) it is out of reach after OUT_OF_REACH_TIME as
+    before. On the old code a 3 cm press was cut to 1 cm (K_z x 1 cm) after 0.5 s."""
+    periods = int(round(OUT_OF_REACH_TIME / 0.001))
+    goal = np.array([0.0, 0.0, -0.03])
+    cases = [([0.0, 0.0, 15.0], False), ([0.0, 0.0, 1.0], False), ([0.0, 0.0, 0.9], True),
+             ([15.0, 0.0, 0.0], True), (None, True)]
+    for force, reported in cases:
+        leash = SetpointLeash(0.05, 0.2)
+        leash.new_goal(goal)
+        measured = None if force is None else np.array(force)
+        for _ in range(3 * periods):
+            leash.apply(goal, np.eye(3), goal, np.eye(3), np.zeros(3), np.eye(3), None, 0.001,
+                        measured_force=measured)
+        assert leash.out_of_reach == reported, force
+
+
 # ------------------------------------------------------------------ closed loop, through the nodes
 GOAL_TIME = 0.2
 V_MAX = 0.6                      # max_linear_speed, config/controller.yaml

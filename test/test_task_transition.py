@@ -262,6 +262,34 @@ def test_force_to_motion_releases_the_commanded_press_monotonically(robot):
     assert presses[-1] < 10.0 * np.exp(-4.0)                       # 1 s = 5 fade times
 
 
+@pytest.mark.parametrize('k_z, depth', [(500.0, 0.01), (1500.0, 0.01), (500.0, 0.03)])
+def test_force_to_motion_into_the_plate_moves_the_press_monotonically_to_the_springs(robot, k_z, depth):
+    """Pressing 10 N along z on a rigid plate, then a motion goal 1 cm below the setpoint and the
+    switch to all motion (the transitions experiment's phase B): the commanded press moves
+    monotonically from 10 N to the spring's K_z x depth (5 N or 15 N) and stays — the force law's output
+    fading as the setpoint goes down the release's exponential. Before, the setpoint followed the
+    exponential through its acceleration limit (2 m/s²), lagging it in the first 50 ms while the
+    force law faded on the clock, and the damper was fed the setpoint's release velocity: at
+    K_z 1500 the press dipped to 9.72 N before rising, and passed 15 N (15.06 N). A goal 3 cm into
+    the plate was taken for a goal out of reach after 0.5 s (the TCP stalled 3 cm short of x_d):
+    the leash cut the press to K_z x 1 cm. Tolerance 1e-6 N: the round-off of the press's
+    least-squares read-out."""
+    depth = 0.01
+    stiffness = list(K[:2]) + [k_z] + list(K[3:])
+    controller, theta, t = _pressing(robot, {'selection_vector': Z_FORCE, 'stiffness': stiffness})
+    controller.set_goal_wrench([0.0, 0.0, 10.0, 0.0, 0.0, 0.0])
+    presses, t = _on_rigid_plate(controller, theta, t, 2000)
+    assert presses[-1] == pytest.approx(10.0, abs=0.05)
+    p, R = controller.tcp_pose
+    controller.set_goal_pose(controller.setpoint_position - [0.0, 0.0, depth], R)
+    controller.configure({'selection_vector': MOTION})
+    presses, _ = _on_rigid_plate(controller, theta, t, 2500)
+    assert not controller.goal_out_of_reach
+    steps = np.diff(presses) if depth * k_z > 10.0 else -np.diff(presses)
+    assert steps.min() >= -1e-6, (presses.min(), presses.max())     # monotonic
+    assert presses[-1] == pytest.approx(depth * k_z, abs=0.05)
+
+
 def test_length_scale_and_metric_changes_move_nothing(robot):
     """While the setpoint tracks a goal turned 0.1 rad (the insertion task of Eq. 17, Σ_c at the task
     point): length scale 0.05 m, 10 m, the Delta metric and back leave the consistent goal, the

@@ -1,9 +1,9 @@
 """The transitions experiment through the runner (lwr_hybrid_control/transitions_experiment.py):
-one run, the acceptance of issue 17 per phase as its bands. One row is known not to hold yet and
-is a strict xfail (it fails the suite the day it starts to pass, so the band is restored): the
-force -> motion switch with a goal 2 cm into the plate overshoots max(before, new equilibrium) +
-1.5 N by ~0.3 N (docs/transitions.md). Phase G, the goal out of reach from the press orientation,
-ended unstable (5.5 m/s) until the setpoint kept the elbow bent (lwr_hybrid_control/workspace.py)."""
+one run, the acceptance of issue 17 per phase as its bands. The force -> motion switch with a goal
+2 cm into the plate (B) overshot max(before, new equilibrium) + 1.5 N by ~0.3 N until the setpoint
+took the release's shaping as it is and the damper stopped feeding it (task_transition.ReleaseRamp
+.take_shift). Phase G, the goal out of reach from the press orientation, ended unstable (5.5 m/s)
+until the setpoint kept the elbow bent (lwr_hybrid_control/workspace.py)."""
 import pytest
 
 from lwr_hybrid_control import experiment as runner
@@ -40,7 +40,6 @@ def test_transition_within_its_band(outcome, key):
     assert ok, (key, value, tr.BANDS[key])
 
 
-@pytest.mark.xfail(strict=True, reason='force -> motion into the plate overshoots by ~0.3 N (issue 17)')
 def test_force_to_motion_switch_within_its_band(outcome):
     ok, value = _within(outcome[0], 'B_force_range_N')
     assert ok, value
