@@ -900,6 +900,11 @@ class HybridController:
         else:
             goal_p, goal_R = self.filtered_goal_position, self.filtered_goal_rotation
         goal_p = self._workspace.limit_goal(goal_p, goal_R)       # beyond reach: the nearest within
+        if self._leash.out_of_reach:
+            # reported out of reach: x_d is held where it is (the shortening leash draws it in)
+            # until a new goal; pulled on towards the goal from wherever the TCP got, at a fifth of
+            # the leash, an arm folded against a joint limit slid on along it at 4 mm/s for good
+            goal_p, goal_R = self.setpoint_position, self.setpoint_rotation
         old_p, old_R = self.setpoint_position, self.setpoint_rotation
         last_p, last_R = old_p, old_R
         twist = self.setpoint_twist                   # still last period's ẋ_d

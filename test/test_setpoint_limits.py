@@ -156,6 +156,7 @@ def _unreachable_run(context, goal, t_end, quaternion):
 BOUNDARY, LIMITS, REACHED = 'boundary', 'joint limits', 'reached'
 CASES = [('motion', (-1.0, 0.5, 0.5), LIMITS), ('motion', (-0.4, 0.4, 0.5), LIMITS),
          ('motion', (-0.3, -0.9, 0.6), BOUNDARY), ('motion', (0.0, 0.0, 1.3), BOUNDARY),
+
          ('press', (-1.0, 0.5, 0.5), BOUNDARY), ('press', (-0.4, 0.4, 0.5), REACHED),
          ('press', (-0.3, -0.9, 0.6), BOUNDARY), ('press', (0.0, 0.0, 1.3), LIMITS)]
 ORIENTATIONS = {'motion': ex.ORIENTATION_MOTION, 'press': ex.ORIENTATION_PRESS}
@@ -167,18 +168,10 @@ REST_TOLERANCE = 0.01                         # m
 ELBOW_BENT = 0.15                             # rad
 
 
-@pytest.mark.parametrize('orientation, goal, stop', CASES)
-def test_a_goal_out_of_reach_stops_the_arm_gently_and_is_reported(ros_context, orientation, goal, stop):
-    """TCP speed <= 1.2 max_linear_speed throughout; the setpoint stops and within 3 s of that
-    the arm is at rest (< 1 mm/s, joints < 0.01 rad/s) with the elbow bent on the side it started
-    (J4 never changes sign: no flip through the straight-elbow singularity); at the workspace's
-    boundary it rests at the nearest pose within; a warning names a goal out of reach."""
-    quaternion = ORIENTATIONS[orientation]
-    series, warnings = _unreachable_run(ros_context, list(goal), 7.0, quaternion)
-    t, p = series['/lwr_sim/tcp_pose']
-    assert np.isfinite(p).all()
-    speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)
-    assert speed.max() <= 1.2 * V_MAX
+def _assert_rests_unflipped(series, speed):
+    """The setpoint stops, and within 3 s of that the TCP is at rest (< 1 mm/s, joints < 0.01
+    rad/s) with the elbow bent on the side it started (J4 never changes sign)."""
+    t = series['/lwr_sim/tcp_pose'][0]
     ts, setpoint = series['/controller/setpoint']
     # held at the leash, the setpoint sits on the measured TCP: with the sensor model (encoder
     # counts) it moves in steps of ~3.4 um here, 3.4 mm/s over one period, while the arm at the
@@ -195,6 +188,21 @@ def test_a_goal_out_of_reach_stops_the_arm_gently_and_is_reported(ros_context, o
     assert np.abs(q_dot[tq >= t_stop + 3.0]).max() < 0.01
     elbow = q[:, 3] * np.sign(q[0, 3])                 # J4: +0.99 (motion) / -0.98 (press) rad at S
     assert elbow.min() > ELBOW_BENT, elbow.min()
+
+
+@pytest.mark.parametrize('orientation, goal, stop', CASES)
+def test_a_goal_out_of_reach_stops_the_arm_gently_and_is_reported(ros_context, orientation, goal, stop):
+    """TCP speed <= 1.2 max_linear_speed throughout; the setpoint stops and within 3 s of that
+    the arm is at rest (< 1 mm/s, joints < 0.01 rad/s) with the elbow bent on the side it started
+    (J4 never changes sign: no flip through the straight-elbow singularity); at the workspace's
+    boundary it rests at the nearest pose within; a warning names a goal out of reach."""
+    quaternion = ORIENTATIONS[orientation]
+    series, warnings = _unreachable_run(ros_context, list(goal), 7.0, quaternion)
+    t, p = series['/lwr_sim/tcp_pose']
+    assert np.isfinite(p).all()
+    speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)
+    assert speed.max() <= 1.2 * V_MAX
+    _assert_rests_unflipped(series, speed)
     named = f'({goal[0]:.4g}, {goal[1]:.4g}, {goal[2]:.4g})'
     warned = any('out of reach' in text and named in text for text in warnings)
     if stop == REACHED:
@@ -208,3 +216,43 @@ def test_a_goal_out_of_reach_stops_the_arm_gently_and_is_reported(ros_context, o
         assert np.linalg.norm(p[-1] - nearest) < REST_TOLERANCE, (p[-1], nearest)
     else:                                              # stopped short of the boundary
         assert np.linalg.norm(p[-1] - nearest) > 2 * REST_TOLERANCE, (p[-1], nearest)
+
+
+# Behind the base, (0.8, 0, 0.5), from S: the straight way runs over the base and the arm folds
+# against J4's limit (2.09 rad) halfway; the goal itself may be reachable the other way round.
+BEHIND_THE_BASE = (0.8, 0.0, 0.5)
+
+
+@pytest.fixture(scope='module')
+def behind_the_base():
+    import os
+
+    import rclpy
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    try:
+        series, warnings = _unreachable_run(context, list(BEHIND_THE_BASE), 7.0, ex.ORIENTATION_MOTION)
+    finally:
+        rclpy.shutdown(context=context)
+    t, p = series['/lwr_sim/tcp_pose']
+    return series, warnings, np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)
+
+
+def test_a_goal_behind_the_base_folds_the_arm_against_its_limit_and_it_rests(behind_the_base):
+    """Reported out of reach (the TCP stalls short of the setpoint), the setpoint is held where it
+    is: the arm comes to rest folded against J4's limit. Pulled on towards the goal at a fifth of
+    the leash from wherever the TCP got (the old code), it slid along the limit at 4 mm/s for good,
+    the setpoint with it (this test failed: 'the setpoint still moved at 7.00 s')."""
+    series, warnings, speed = behind_the_base
+    assert np.isfinite(series['/lwr_sim/tcp_pose'][1]).all()
+    _assert_rests_unflipped(series, speed)
+    assert any('out of reach' in text and '(0.8, 0, 0.5)' in text for text in warnings), warnings
+
+
+@pytest.mark.xfail(strict=True, reason='the TCP peaks at 0.73 m/s, 1.22 x max_linear_speed, as the elbow folds '
+                                       'at 2.6 rad/s (issue 17; docs/transitions.md)')
+def test_a_goal_behind_the_base_keeps_the_tcp_speed_bound(behind_the_base):
+    """While the TCP is still on its way (0.9 s after the goal, 20 cm from S) it overshoots the
+    setpoint's 0.6 m/s: the spring catches up the 2.3 cm lag the setpoint's acceleration (2 m/s²)
+    left while the elbow folds; the TCP speed bound 1.2 x max_linear_speed is not met by 2 %."""
+    assert behind_the_base[2].max() <= 1.2 * V_MAX
