@@ -194,3 +194,14 @@ def test_inverse_kinematics_unreachable_raises(robot):
         robot.inverse_kinematics([2.0, 0.0, 0.5], np.eye(3), START, restarts=1, max_iter=100)
     with pytest.raises(ValueError, match='position'):
         robot.inverse_kinematics([np.nan, 0.0, 0.5], np.eye(3), START)
+
+
+def test_the_controller_models_the_simulators_drives_by_default():
+    """One robot: the controller's defaults for the joint stiffness (Eq. 3) and the rotor inertia
+    B (Eq. 2) it models are the simulator's (config/controller.yaml and config/sim.yaml hold them
+    side by side; a change of one alone fails here)."""
+    from lwr_hybrid_control.hybrid_controller import ControllerConfig
+    from lwr_sim.physics import SimConfig
+    sim, controller = SimConfig.from_yaml(), ControllerConfig()
+    assert list(controller.joint_stiffness) == list(sim.joint_stiffness)
+    assert list(controller.motor_inertia) == list(sim.rotor_inertia)
