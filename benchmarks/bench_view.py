@@ -78,7 +78,7 @@ def _system(context, foxglove):
         sim.update(foxglove=True, foxglove_port=0)
     system = System(context, sim=sim, controller={'selection_vector': [0, 0, 1, 0, 0, 0]})
     if foxglove:
-        system.sim.live_view.controller = system.controller._core
+        system.sim.views.controller = system.controller._core
     system.publish_goal_wrench([0.0, 0.0, 10.0, 0.0, 0.0, 0.0])
     return system
 

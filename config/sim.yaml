@@ -54,6 +54,13 @@ lwr_sim:
     # (scene sampled, messages written), so 20/s is ~0.6 % of it; a viewer's 3D view looks smooth
     # at that rate. The recordings carry the scene at 100 Hz of simulated time (scene.RECORDING_RATE).
     view_rate: 20.0
+    # Publish the same scene as ROS topics for RViz (live; docs/view.md, "RViz"): robot_description
+    # (std_msgs/String, transient-local, once), /tf_static (transient-local) and /tf (tf2_msgs/
+    # TFMessage; only where tf2_msgs is importable: it is not in the PyPI wheels, a full ROS 2
+    # install has it; else skipped with a warning) and scene/markers (visualization_msgs/
+    # MarkerArray), at view_rate in the view's own timer, never inside a control period. Off by
+    # default.
+    ros_scene: false
 
     # --- joints, Eq. 3 (live: joint_stiffness, joint_damping) -------------------------------------
     # Joint stiffness K [Nm/rad] (ASSUMPTION; LWR-class harmonic drives with torque sensors are

@@ -118,8 +118,7 @@ def main(argv=None):
                 sim_values['foxglove_host'] = args.foxglove_host
         nodes = [SimNode(parameter_overrides=[Parameter(k, value=v) for k, v in sim_values.items()]),
                  ControllerNode(parameter_overrides=sim_time)]
-        if nodes[0].live_view is not None:       # same process: the goal force and pose of the core
-            nodes[0].live_view.controller = nodes[1]._core
+        nodes[0].views.controller = nodes[1]._core     # same process: the views draw the core's goal
         if not args.no_trajectory:
             nodes.append(TrajectoryNode(parameter_overrides=sim_time))
         logger = nodes[0].get_logger()

@@ -12,9 +12,11 @@ of CPU per period here). A simulator without a controller in its process takes t
 from subscriptions instead (depth 1, newest only, of a node no executor spins: no callback in
 any control period; the controller then publishes them).
 
-Cost: :meth:`LiveView.publish` runs at the view's rate (``view_rate``, 20 Hz by default), not per
-control period: ~0.5 ms of the simulator's thread per update here (benchmarks/bench_view.py).
+Cost: :meth:`LiveView.publish` runs at the view's rate (``view_rate``, 20 Hz by default, in the
+timer of :mod:`lwr_hybrid_control.scene_views`), not per control period: ~0.5 ms of the simulator's thread per update here (benchmarks/bench_view.py).
 """
+import dataclasses
+
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.qos import QoSProfile
 
@@ -99,9 +101,11 @@ class LiveView:
             taken = subscription.handle.take_message(subscription.msg_type, True)
         return None if taken is None else taken[0]
 
-    def publish(self):
-        """One view update: the scene now, and the newest message of each forwarded topic."""
-        state = scene.state_of(self.physics, self.controller)
+    def publish(self, state=None):
+        """One view update: ``state`` (a :class:`scene.SceneState`; None: the scene now), and the
+        newest message of each forwarded topic."""
+        if state is None:
+            state = scene.state_of(self.physics, self.controller)
         if self.controller is not None:
             forwarded = self._controller_topics(state.time_ns)
         else:
@@ -112,8 +116,8 @@ class LiveView:
             from rclpy.serialization import deserialize_message
             position, quaternion = pose_values(deserialize_message(forwarded[GOAL_POSE_TOPIC], PoseStamped))
             self._goal_pose = (position, quaternion)
-        if self.controller is None:
-            state.goal_pose = self._goal_pose
+        if self.controller is None:         # a copy: the state may feed the other views too
+            state = dataclasses.replace(state, goal_pose=self._goal_pose)
         for topic, time_ns, data in self._encoder.encode(state):
             self._channels[topic].log(data, log_time=time_ns)
         position, quaternion = self.physics.tcp_pose()

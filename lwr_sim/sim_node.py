@@ -66,6 +66,7 @@ from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
 from lwr_hybrid_control.throttle import Episode, Listened, ThrottledLog
 from lwr_hybrid_control.messages import fill_pose, fill_wrench, wrench_values
+from lwr_hybrid_control.scene_views import SceneViews
 from lwr_sim.pacing import RealTimeSchedule
 from lwr_sim.physics import (DISTURBANCE_POINTS, JOINT_NAMES, N_JOINTS, LwrPhysics, SimConfig,
                              disturbance_beyond_range)
@@ -172,6 +173,9 @@ _PARAMETERS['foxglove'] = (
 _PARAMETERS['foxglove_host'] = (_S, 'live view: address to serve on (read at start-up)', None, False)
 _PARAMETERS['foxglove_port'] = (_I, 'live view: TCP port, 0 = any free one (read at start-up)', (0, 65535), False)
 _PARAMETERS['view_rate'] = (_D, 'live view: updates per second of wall time (read at start-up)', (1.0, 100.0), False)
+_PARAMETERS['ros_scene'] = (_B, 'publish the 3D scene as ROS topics for RViz at view_rate: robot_description, '
+                                '/tf_static, /tf (where tf2_msgs is importable), scene/markers (docs/view.md)',
+                            None, True)
 # what the sensors report (lwr_sim.sensors, docs/sensing.md); all read at start-up
 _PARAMETERS.update({
     'ideal_sensors': (_B, 'true: publish the exact truth, undelayed (tests that need exact values); '
@@ -197,7 +201,8 @@ _PARAMETERS.update({
                                     '(read at start-up)', None, False),
 })
 _NODE_ONLY = {'clock_period', 'lockstep', 'real_time_factor', 'command_timeout', 'republish_period',
-              'disturbance_point', 'foxglove', 'foxglove_host', 'foxglove_port', 'view_rate'}
+              'disturbance_point', 'foxglove', 'foxglove_host', 'foxglove_port', 'view_rate',
+              'ros_scene'}
 _DECLARED_TYPES = {name: spec[0] for name, spec in _PARAMETERS.items()}
 _TYPE_OF = {_D: Parameter.Type.DOUBLE, _DA: Parameter.Type.DOUBLE_ARRAY, _B: Parameter.Type.BOOL,
             _I: Parameter.Type.INTEGER, _S: Parameter.Type.STRING}
@@ -291,34 +296,20 @@ class SimNode(Node):
             self.get_logger().info('real time: brakes engaged until the first motor_torques command')
             self._pace_timer = self.create_timer(self._schedule.period, self._pace,
                                                  clock=self._wall)
-        self.live_view = None
+        self.views = SceneViews(self, values['view_rate'])      # Foxglove, RViz: a timer of their own
         if values['foxglove']:
-            self._start_live_view(values)
+            self.views.start_foxglove(values['foxglove_host'], values['foxglove_port'])
+        self.views.set_ros_scene(bool(values['ros_scene']))
         self.publish_state()
 
-    def _start_live_view(self, values):
-        """The Foxglove server (lwr_hybrid_control.live_view) and its wall-time timer; ValueError
-        (a start-up refusal) if it cannot serve."""
-        from lwr_hybrid_control.live_view import LiveView
-        rate = float(values['view_rate'])
-        if not 1.0 <= rate <= 100.0:
-            raise ValueError(f'view_rate must be in [1, 100] updates/s, got {rate:g}')
-        self.live_view = LiveView(self.physics, self.context, host=str(values['foxglove_host']),
-                                  port=int(values['foxglove_port']))
-        self.create_timer(1.0 / rate, self._publish_view, clock=self._wall)
-        self.get_logger().info(f'live view: open the Foxglove app, "Open connection", {self.live_view.url} '
-                               '(layout: docs/foxglove-layout.json)')
-
-    def _publish_view(self):
-        try:
-            self.live_view.publish()
-        except Exception as error:  # noqa: BLE001 - the view never stops the simulator
-            self._log.error(f'live view update failed: {error!r}', key='live view', period=_WARN_PERIOD)
+    @property
+    def live_view(self):
+        """The Foxglove server (lwr_hybrid_control.live_view) or None."""
+        return self.views.live_view if getattr(self, 'views', None) is not None else None
 
     def destroy_node(self):
-        if getattr(self, 'live_view', None) is not None:
-            self.live_view.close()
-            self.live_view = None
+        if getattr(self, 'views', None) is not None:
+            self.views.close()
         return super().destroy_node()
 
     # ------------------------------------------------------------------ messages
@@ -602,6 +593,8 @@ class SimNode(Node):
                 raise ValueError('real_time_factor must be > 0')
             if 'command_timeout' in changes and not changes['command_timeout'] > 0:
                 raise ValueError('command_timeout must be > 0')
+            if changes.get('ros_scene') and self.views.refuse_ros_scene():
+                raise ValueError(self.views.refuse_ros_scene())
             if 'disturbance_point' in changes and changes['disturbance_point'] not in DISTURBANCE_POINTS:
                 raise ValueError(f"disturbance_point must be one of {', '.join(DISTURBANCE_POINTS)}, "
                                  f"got {changes['disturbance_point']!r}")
@@ -710,6 +703,8 @@ class SimNode(Node):
                 self._command_timeout = float(self.get_parameter('command_timeout').value)
             if 'disturbance_point' in names:
                 self._disturbance_point = str(self.get_parameter('disturbance_point').value)
+            if 'ros_scene' in names:
+                self.views.set_ros_scene(bool(self.get_parameter('ros_scene').value))
             if 'clock_period' in names:
                 self._clock_every = self._clock_decimation(self.get_parameter('clock_period').value)
             if 'real_time_factor' in names:

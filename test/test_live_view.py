@@ -39,7 +39,7 @@ def test_a_client_receives_the_scene_live(ros_context):
     view = system.sim.live_view
     try:
         assert view is not None and view.url.startswith('ws://127.0.0.1:')
-        view.controller = system.controller._core
+        system.sim.views.controller = system.controller._core
         topics = list(scene.TOPICS) + list(FORWARDED) + [TCP_POSE_TOPIC]
         with websockets_sync.connect(view.url, subprotocols=SUBPROTOCOLS, open_timeout=10) as ws:
             channels = _advertised(ws, topics)

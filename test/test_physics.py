@@ -115,7 +115,7 @@ def test_defaults_mirror_config_file():
     names = {f.name for f in dataclasses.fields(SimConfig)}
     assert set(values) - names == {'lockstep', 'real_time_factor', 'command_timeout',
                                    'republish_period', 'disturbance_point', 'clock_period',
-                                   'foxglove', 'foxglove_host', 'foxglove_port', 'view_rate'}
+                                   'foxglove', 'foxglove_host', 'foxglove_port', 'view_rate', 'ros_scene'}
     assert SimConfig.from_yaml() == SimConfig()
 
 
