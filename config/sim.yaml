@@ -50,9 +50,10 @@ lwr_sim:
     # network); port 0 = any free one (the log line names it). 8765 is Foxglove's usual port.
     foxglove_host: 127.0.0.1
     foxglove_port: 8765
-    # View updates per second of wall time [1, 100]: each costs ~0.3 ms of the simulator's thread
-    # (scene sampled, messages written), so 20/s is ~0.6 % of it; a viewer's 3D view looks smooth
-    # at that rate. The recordings carry the scene at 100 Hz of simulated time (scene.RECORDING_RATE).
+    # View updates per second of wall time [1, 100], for the Foxglove server and ros_scene alike
+    # (one timer): each costs ~0.8 ms of the simulator's thread (scene sampled, messages written,
+    # sent; benchmarks/bench_view.py), so 20/s is ~1.6 % of it; a 3D view looks smooth at that
+    # rate. The recordings carry the scene at 100 Hz of simulated time (scene.RECORDING_RATE).
     view_rate: 20.0
     # Publish the same scene as ROS topics for RViz (live; docs/view.md, "RViz"): robot_description
     # (std_msgs/String, transient-local, once), /tf_static (transient-local) and /tf (tf2_msgs/
