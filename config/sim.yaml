@@ -42,7 +42,7 @@ lwr_sim:
     # use_sim_time a callback: at 1 kHz, ~100-180 us of a 1 ms period with all nodes in one
     # process (benchmarks/bench_all.py).
     clock_period: 0.01
-    # --- live view (read at start-up; docs/view.md) --------------------------------------------------
+    # --- live views (read at start-up except ros_scene; docs/view.md) -------------------------------
     # Serve the 3D scene (arm, plate, force arrows, goal pose) and the plotted topics over Foxglove's
     # WebSocket protocol (foxglove-sdk); `bringup --foxglove` sets it. Off by default.
     foxglove: false
@@ -60,7 +60,9 @@ lwr_sim:
     # TFMessage; only where tf2_msgs is importable: it is not in the PyPI wheels, a full ROS 2
     # install has it; else skipped with a warning) and scene/markers (visualization_msgs/
     # MarkerArray), at view_rate in the view's own timer, never inside a control period. Off by
-    # default.
+    # default: in one process with the controller (bringup) an update of ~0.8 ms in one block
+    # drops ~0.5-0.7 control periods on a loaded 2-CPU machine; with the nodes as processes (the
+    # launch file) no cost was measurable (docs/view.md, "What the views cost").
     ros_scene: false
 
     # --- joints, Eq. 3 (live: joint_stiffness, joint_damping) -------------------------------------
