@@ -16,11 +16,18 @@ lwr_sim:
     lockstep: false
     # Control period [s] (LWR4 FRI: 1 kHz).
     control_period: 0.001
-    # RK4 sub-steps per control period. 4 -> 0.25 ms: the stiffest elastic mode (joint 7, ~870 Hz
-    # with the 0.3 kg tool, link inertia 1.7e-4 kg m^2) has omega*h = 1.4, well inside RK4's
-    # stability limit (2.8); reference test (test_physics.py): tau_J within 3e-4 Nm of the exact
-    # solution, full arm within 2e-5 rad of a 32-sub-step run. 2 sub-steps (0.5 ms) put that mode
-    # at omega*h = 2.7, at the edge of stability (its tau_J error 4x larger); 1 sub-step diverges.
+    # Integration (docs/integration.md; read at start-up): 'implicitfast' = MuJoCo's semi-implicit
+    # Euler with the velocity-dependent forces (joint damping D, motor friction, brake damping)
+    # implicit, one model evaluation per sub-step; 'rk4' = the classical Runge-Kutta, four per
+    # sub-step (the previous default: 2.75x the cost per period in contact, for the same figures of
+    # the experiments within 0.02 N / 0.03 mm).
+    integrator: implicitfast
+    # Sub-steps per control period. 4 -> h = 0.25 ms: the stiffest elastic mode (joint 7 with the
+    # 0.3 kg tool, 802 Hz) has omega*h = 1.26: implicitfast is stable to omega*h = 2 (2.2 with that
+    # mode's damping) and puts it 8 % high in frequency, 12 % low in damping (a 34 Hz mode of joints
+    # 1-2: 0.01 % and 0.5 %); first order in h otherwise (test_physics.py: reference solution, full
+    # arm against a converged run). Live stiffness changes are checked against that limit (joint 7
+    # accepted up to ~1.1e4 Nm/rad with the light tool at 4 sub-steps, ~2.4e4 at 6, sim_node.py).
     physics_substeps: 4
     # --- pacing (live) ---------------------------------------------------------------------------
     # Real-time mode: simulated time / wall time (1.0 = real time, 1 kHz).

@@ -7,7 +7,8 @@ An order of magnitude either way is what a user may plausibly want to try; beyon
 a typo or a unit error. Examples of what a value far off does: 10 Nm/rad makes the controller's
 q̄ = θ − K⁻¹ g(q̄) (Sec. II-B) diverge (the controller refuses it), while the simulator took it and
 the arm sagged 24 cm under its own weight with the controller still assuming the old K. Stiffer
-than 1e5 Nm/rad is refused by the simulator's integration anyway (RK4 at 0.25 ms).
+than 1e5 Nm/rad is refused by the simulator's integration anyway (at 0.25 ms joint 7 is accepted up
+to ~1.1e4 Nm/rad, docs/integration.md).
 """
 import numpy as np
 

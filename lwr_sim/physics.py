@@ -53,8 +53,18 @@ acceleration that grows with mu * v_slide / timeconst, which at 2 ms exceeded wh
 micrometre penetration can hold (the ball hopped: force std ~10 N sliding at 0.05 m/s); the
 impedance ratio keeps the creep of a sticking contact below its previous level.
 
-Integration: MuJoCo's RK4 with ``control_period / physics_substeps`` as time step (default
-1 ms / 4 = 0.25 ms, chosen by the reference-solution test in test/test_physics.py).
+Integration (``integrator``, ``physics_substeps``): MuJoCo's ``implicitfast`` by default with
+``control_period / physics_substeps`` as time step (1 ms / 4 = 0.25 ms): semi-implicit Euler
+(velocity first, the position from the new velocity) with the velocity-dependent forces implicit
+(the joint damping D of Eq. 3 on the 1.7e-4 kg m^2 wrist link, the motor friction, the brakes'
+damping). One model evaluation per sub-step (RK4: four) and none wasted: :meth:`LwrPhysics.step`
+starts from the evaluation of the published state (its position and velocity stages do not depend
+on the motor torque) and ends with one of the new state, whose sensors it publishes. The elastic
+modes and the method's errors and stability limit: docs/integration.md (the highest mode, joint 7
+with the light tool, 802 Hz, omega h = 1.25: frequency +1 %, damping -11 % of its own, stable to
+omega h ~ 2; first order elsewhere). The first sub-step holds the mean of the old and the new
+torque (the velocity update is the impulse over [t - h/2, t + h/2]). ``integrator: rk4`` is the
+previous scheme (4 evaluations per sub-step, one more per period for the sensors).
 Deterministic: the same inputs give bit-identical states.
 """
 from dataclasses import dataclass, fields, replace
@@ -95,6 +105,11 @@ FRICTION_SOLREF = (0.1, 1.0)
 IMPRATIO = 100.0
 _LINK_RGBA = ([1.0, 0.55, 0.1, 1.0], [0.75, 0.75, 0.78, 1.0])   # alternating link colours
 _JOINT_RGBA = [0.35, 0.35, 0.38, 1.0]
+
+
+# config value -> MuJoCo integrator (docs/integration.md)
+INTEGRATORS = {'implicitfast': mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+               'rk4': mujoco.mjtIntegrator.mjINT_RK4}
 
 
 _FAR_BEYOND_REACH = 10.0     # m from the base: the LWR reaches ~1.2 m
@@ -138,6 +153,7 @@ class SimConfig:
     are plausible assumptions; their defaults mirror config/sim.yaml.
     """
     control_period: float = 0.001
+    integrator: str = 'implicitfast'
     physics_substeps: int = 4
     joint_stiffness: tuple = (15000.0, 15000.0, 10000.0, 10000.0, 10000.0, 5000.0, 5000.0)
     joint_damping: tuple = (12.0, 12.0, 5.0, 5.0, 3.0, 1.0, 0.2)
@@ -197,6 +213,9 @@ class SimConfig:
         if not whole or not 1 <= int(substeps) <= 1000:
             raise ValueError(f'physics_substeps must be an integer in [1, 1000], got {spatial.short_repr(substeps)}')
         put('physics_substeps', int(substeps))
+        if not isinstance(self.integrator, str) or self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}, got "
+                             f'{spatial.short_repr(self.integrator)}')
         for name, allow_zero in (('joint_stiffness', False), ('joint_damping', True),
                                  ('rotor_inertia', False), ('motor_viscous_friction', True),
                                  ('motor_coulomb_friction', True), ('brake_stiffness', False),
@@ -525,7 +544,7 @@ class LwrPhysics:
         spec.compiler.fusestatic = False          # keep lwr_flange / lwr_ft_sensor / lwr_tcp
         spec.compiler.discardvisual = False       # the URDF default drops non-colliding geoms
         spec.option.timestep = cfg.timestep
-        spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+        spec.option.integrator = INTEGRATORS[cfg.integrator]
         spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC       # contact softness independent of mu
         spec.option.impratio = IMPRATIO
         spec.option.gravity = GRAVITY
@@ -637,10 +656,34 @@ class LwrPhysics:
         torque = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, 'ft_torque')
         self._force_adr = slice(m.sensor_adr[force], m.sensor_adr[force] + 3)
         self._torque_adr = slice(m.sensor_adr[torque], m.sensor_adr[torque] + 3)
+        # one evaluation per sub-step (implicitfast): step() starts from data's evaluation of the state
+        self._single_stage = self.config.integrator != 'rk4'
+        self._centred_torque_step = True
+        self._motor_ctrl = self.data.ctrl[self._motor_ids]          # a view (slice)
         self._scratch = mujoco.MjData(m)
         self._tcp_jacp = np.zeros((3, m.nv))
         self._tcp_jacr = np.zeros((3, m.nv))
         self._xfrc = np.zeros(6)
+        # the per-period read-out's views and scratch, made once (_sense allocates nothing); views
+        # need slices (this model's joints, rotors and tendons are numbered consecutively)
+        d = self.data
+        if not all(isinstance(index, slice) for index in (self._q_adr, self._qd_adr, self._th_adr,
+                                                          self._thd_adr, self._tendon_ids)):
+            raise ValueError('the joints, rotors and tendons of the model are not numbered consecutively')
+        self._raw_force, self._raw_torque = d.sensordata[self._force_adr], d.sensordata[self._torque_adr]
+        self._theta_view, self._theta_dot_view = d.qpos[self._th_adr], d.qvel[self._thd_adr]
+        self._q_view, self._q_dot_view = d.qpos[self._q_adr], d.qvel[self._qd_adr]
+        if self._torque_adr.start != self._force_adr.stop:
+            raise ValueError('the F/T sensor\'s force and torque values are not adjacent')
+        self._raw_ft = d.sensordata[self._force_adr.start:self._torque_adr.stop]
+        self._site_xmat = d.site_xmat[self._site_id]
+        self._qpos, self._qvel = d.qpos, d.qvel
+        self._tendon_length = d.ten_length[self._tendon_ids]
+        self._tendon_velocity = d.ten_velocity[self._tendon_ids]
+        self._tau_J_now = np.zeros(N_JOINTS)
+        self._tau_J_damping = np.zeros(N_JOINTS)
+        self._weight_world, self._weight_config = None, None
+        self._lower_torque = -self.torque_limits
         self._apply_tool_mass(self.config.tool_mass)
         self.set_surface(self.config.surface_enabled, self.config.surface_pose)
         self.set_hole(self.config.hole_enabled, self.config.hole_pose)
@@ -866,42 +909,114 @@ class LwrPhysics:
         """Link configuration of the last reset."""
         return self._q0.copy()
 
-    def step(self, tau_m):
+    def step(self, tau_m, checked=False):
         """Advance one control period holding motor torques ``tau_m`` (Nm, clipped to the limits).
 
         Ignored (but still validated) while the brakes are engaged. Raises ValueError for a wrong
-        length or NaN/Inf, RuntimeError if the simulation diverged.
+        length or NaN/Inf, RuntimeError if the simulation diverged. ``checked=True``: ``tau_m`` is
+        already a float array of 7 finite values within the torque limits (the node's motor_torques
+        callback checked and clipped it), so it is not checked again.
         """
-        tau = np.asarray(tau_m, dtype=float).reshape(-1)
-        if tau.size != N_JOINTS:
-            raise ValueError(f'tau_m must have {N_JOINTS} values, got {tau.size}')
-        if not np.all(np.isfinite(tau)):
-            raise ValueError(f'tau_m contains NaN or Inf: {tau.tolist()}')
+        if checked:
+            tau = tau_m
+        else:
+            tau = np.asarray(tau_m, dtype=float).reshape(-1)
+            if tau.size != N_JOINTS:
+                raise ValueError(f'tau_m must have {N_JOINTS} values, got {tau.size}')
+            if not np.all(np.isfinite(tau)):
+                raise ValueError(f'tau_m contains NaN or Inf: {tau.tolist()}')
+            if not self._brakes:
+                tau = np.clip(tau, self._lower_torque, self.torque_limits)
         m, d = self.model, self.data
-        if not self._brakes:
-            np.clip(tau, -self.torque_limits, self.torque_limits, out=tau)
-            d.ctrl[self._motor_ids] = tau
-        for _ in range(self.config.physics_substeps):
+        substeps = self.config.physics_substeps
+        motor = self._motor_ctrl
+        if self._single_stage:
+            if not self._brakes:
+                # semi-implicit Euler's first velocity update is the impulse over [t - h/2, t + h/2]:
+                # half of it the old torque's, half the new one's (without, the new torque acts h/2
+                # early: a first-order error, docs/integration.md)
+                motor += tau
+                motor *= 0.5
+            # data holds the evaluation of this state (the last step's, reset, a setter's): its
+            # position and velocity stages do not depend on the torques, so the first sub-step only
+            # needs the acceleration stage with them (mj_step2: actuation, constraints, integration)
             if self._disturbance is not None:
                 self._update_xfrc()
-            mujoco.mj_step(m, d)
-        # sensors, kinematics and tendon values consistent with the new state
+            mujoco.mj_step2(m, d)
+            if not self._brakes:
+                motor[:] = tau
+            if self._disturbance is None:
+                if substeps > 1:
+                    mujoco.mj_step(m, d, substeps - 1)
+            else:
+                for _ in range(substeps - 1):       # the push follows the TCP sub-step by sub-step
+                    mujoco.mj_step1(m, d)
+                    self._update_xfrc()
+                    mujoco.mj_step2(m, d)
+        else:                                       # RK4: its stages are evaluations of their own
+            if not self._brakes:
+                motor[:] = tau
+            for _ in range(substeps):
+                if self._disturbance is not None:
+                    self._update_xfrc()
+                mujoco.mj_step(m, d)
+        # sensors, kinematics and tendon values of the new state (the one published); also the
+        # position and velocity stages the next step starts from
         mujoco.mj_forward(m, d)
         self._steps += 1
-        if not (np.isfinite(d.qvel).all() and np.isfinite(d.qpos).all()):
+        qpos, qvel = self._qpos, self._qvel          # NaN or Inf anywhere makes the sums so
+        if not math.isfinite(qpos @ qpos + qvel @ qvel):
             raise RuntimeError(f'simulation diverged (non-finite state) at t = {self.time:.4f} s')
         self._sense()
 
     def _sense(self, first=False):
-        """The sensors take this period's truth (``self.sensors``: what the robot reports)."""
-        d = self.data
+        """The sensors take this period's truth (``self.sensors``: what the robot reports).
+
+        The numbers of ``sensor_wrench()`` and ``tau_J`` by the same operations, in Python floats
+        and preallocated arrays (the tool weight in the sensor frame, R^T (m g), sums R[2, i] m g_z
+        and two exact zeros as the matrix product does, g being vertical)."""
         truth = self._truth_wrench
-        truth[:] = self.sensor_wrench()
-        args = (truth, d.qpos[self._th_adr], d.qvel[self._thd_adr], self.tau_J)
+        fx, fy, fz, mx, my, mz = self._raw_ft.tolist()
+        fx, fy, fz, mx, my, mz = -fx, -fy, -fz, -mx, -my, -mz
+        cfg = self.config
+        if cfg.tool_compensation:
+            gx, gy, gz = self._weight_world_of(cfg)
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = self._site_xmat.tolist()
+            wx = r00 * gx + r10 * gy + r20 * gz
+            wy = r01 * gx + r11 * gy + r21 * gz
+            wz = r02 * gx + r12 * gy + r22 * gz
+            cx, cy, cz = cfg.tool_compensation_com
+            fx, fy, fz = fx - wx, fy - wy, fz - wz
+            mx, my, mz = mx - (cy * wz - cz * wy), my - (cz * wx - cx * wz), mz - (cx * wy - cy * wx)
+        truth[:] = (fx, fy, fz, mx, my, mz)
+        args = (truth, self._theta_view, self._theta_dot_view, self._fill_tau_J())
         if first:
             self.sensors.reset(*args)
         else:
             self.sensors.sample(*args)
+
+    def _weight_world_of(self, cfg):
+        """m g of the compensated tool (world axes) for config ``cfg``, as Python floats."""
+        if self._weight_config is not cfg:
+            self._weight_world = (cfg.tool_compensation_mass * GRAVITY).tolist()
+            self._weight_config = cfg
+        return self._weight_world
+
+    def _fill_tau_J(self):
+        """Eq. 3 into a preallocated array (``tau_J``'s numbers), returned: MuJoCo's tendon length
+        and velocity of the evaluated state are theta - q and theta_dot - q_dot exactly (one
+        subtraction each, coefficients +-1)."""
+        m = self.model
+        tau, damping = self._tau_J_now, self._tau_J_damping
+        np.multiply(m.tendon_stiffness[self._tendon_ids], self._tendon_length, out=tau)
+        np.multiply(m.tendon_damping[self._tendon_ids], self._tendon_velocity, out=damping)
+        tau += damping
+        return tau
+    def _evaluate(self):
+        """Evaluate the model at the present state (mj_forward): after a change of the scene or the
+        model between steps, so that the next step starts from, and the accessors read, the
+        changed one (step() takes data's position and velocity stages as they are)."""
+        mujoco.mj_forward(self.model, self.data)
 
     # ------------------------------------------------------------------ sensing
     def raw_sensor_wrench(self):
@@ -1027,6 +1142,7 @@ class LwrPhysics:
         else:   # parked far below: the ball/plate pair finds no contact
             d.mocap_pos[self._plate_mocap] = [p[0], p[1], _PARKED_Z]
         d.mocap_quat[self._plate_mocap] = _mat_to_quat_wxyz(R)
+        self._evaluate()
 
     def set_hole(self, enabled, pose6=None):
         """Enable/disable the hole fixture and place its entry centre at ``[x,y,z,r,p,y]`` (its
@@ -1040,6 +1156,7 @@ class LwrPhysics:
         self._hole_pose = np.array(pose)
         d.mocap_pos[self._hole_mocap] = p if enabled else [p[0], p[1], _PARKED_Z - 10.0]
         d.mocap_quat[self._hole_mocap] = _mat_to_quat_wxyz(R)
+        self._evaluate()
 
     @property
     def hole(self):
@@ -1113,6 +1230,7 @@ class LwrPhysics:
         m.body_mass[self._tool_id] = mass
         m.body_inertia[self._tool_id] = self._urdf_tool_inertia * (mass / self._urdf_tool_mass)
         mujoco.mj_setConst(m, self._scratch)
+        self._evaluate()
 
     def set_tool_compensation(self, enabled, mass=None, com=None):
         """Configure the sensor driver's tool-load compensation."""
@@ -1133,6 +1251,49 @@ class LwrPhysics:
         self.config = self.config.replace(**changes)
         self.model.tendon_stiffness[self._tendon_ids] = self.config.joint_stiffness
         self.model.tendon_damping[self._tendon_ids] = self.config.joint_damping
+        self._evaluate()
+
+    def integration_growth(self, stiffness, damping, tool_mass, timestep_factor=1.0):
+        """Spectral radius of one physics sub-step (time step x ``timestep_factor``) linearised at
+        the current state by central differences, with joint stiffness ``stiffness``, damping
+        ``damping`` and tool mass ``tool_mass`` (> 1: a perturbation grows, the integration is
+        unstable there). The state and the model are left as they were."""
+        m, d = self.model, self.data
+        old = (self.joint_stiffness, self.joint_damping, self.tool_mass)
+        timestep = m.opt.timestep
+        scratch = mujoco.MjData(m)
+        nq, nv = m.nq, m.nv
+        q0, v0 = d.qpos.copy(), d.qvel.copy()
+
+        def step(q, v):
+            mujoco.mj_copyData(scratch, m, d)
+            scratch.qpos[:], scratch.qvel[:] = q, v
+            mujoco.mj_step(m, scratch)
+            return np.concatenate([scratch.qpos, scratch.qvel])
+
+        try:
+            self.set_joint_elasticity(list(stiffness), list(damping))
+            if tool_mass != old[2]:
+                self.set_tool_mass(tool_mass)
+            m.opt.timestep = timestep * timestep_factor
+            A = np.empty((nq + nv, nq + nv))
+            for i in range(nq + nv):
+                dq, dv = np.zeros(nq), np.zeros(nv)
+                eps = 1e-7 if i < nq else 1e-5
+                if i < nq:
+                    dq[i] = eps
+                else:
+                    dv[i - nq] = eps
+                with np.errstate(all='ignore'):
+                    A[:, i] = (step(q0 + dq, v0 + dv) - step(q0 - dq, v0 - dv)) / (2.0 * eps)
+            if not np.all(np.isfinite(A)):
+                return math.inf
+            return float(np.abs(np.linalg.eigvals(A)).max())
+        finally:
+            m.opt.timestep = timestep
+            self.set_joint_elasticity(list(old[0]), list(old[1]))
+            if tool_mass != old[2]:
+                self.set_tool_mass(old[2])
 
     # ------------------------------------------------------------------ brakes
     def engage_brakes(self):

@@ -31,6 +31,7 @@ import numpy as np
 
 N_JOINTS = 7
 _WRENCH, _THETA, _THETA_DOT, _TAU = slice(0, 6), slice(6, 13), slice(13, 20), slice(20, 27)
+_COUNTED = slice(0, 13)                     # the F/T reading and theta: rounded to their counts
 _SAMPLE_SIZE = 27
 MAX_DELAY = 100                    # control periods (0.1 s at 1 kHz: far beyond any bus)
 MAX_SEED = 2 ** 31 - 1
@@ -117,18 +118,33 @@ class SensorModel:
         self._ft_quantized = self.resolution > 0.0
         self._enc_q = np.where(self.encoder_resolution > 0.0, self.encoder_resolution, 1.0)
         self._enc_quantized = self.encoder_resolution > 0.0
-        # state, preallocated
+        # the F/T reading and theta are rounded together: they are new[0:13] (_COUNTED)
+        self._quantum = np.concatenate([self._ft_q, self._enc_q])
+        self._quantized = np.concatenate([self._ft_quantized, self._enc_quantized])
+        self._all_quantized = bool(self._quantized.all())
+        # the 19 normals of a period times their scales in one product: F/T noise, bias drift
+        # step, joint torque noise
+        self._noise_scale = np.concatenate([self.noise_std, self._drift_step, self.torque_noise_std])
+        # state, preallocated, with the views the hot path uses made once (it allocates nothing)
         self._normals = np.zeros(19)
+        self._scaled = np.zeros(19)
+        self._scaled_noise, self._scaled_drift, self._scaled_torque = (
+            self._scaled[0:6], self._scaled[6:12], self._scaled[12:19])
         self._rng = np.random.default_rng(self.seed)
         self.bias = self.initial_bias.copy()
         self.tare_offset = np.zeros(6)
         self._filtered = np.zeros(6)            # LPF(w), the sensor's internal filter state
-        self._reading = np.zeros(6)             # before the tare
+        self._uncounted = np.zeros(13)          # F/T reading before the tare and theta, unrounded
+        self._uncounted_wrench, self._uncounted_theta = self._uncounted[_WRENCH], self._uncounted[_THETA]
         self._drift = np.zeros(6)               # scratch
         self._theta_prev = np.zeros(N_JOINTS)
         self._ring = np.zeros((self.delay + 1, _SAMPLE_SIZE))
+        self._ring_rows = list(self._ring)      # a view per slot
         self._head = 0
         self._new = np.zeros(_SAMPLE_SIZE)
+        self._new_counted, self._new_wrench, self._new_theta, self._new_theta_dot, self._new_tau = (
+            self._new[_COUNTED], self._new[_WRENCH], self._new[_THETA], self._new[_THETA_DOT],
+            self._new[_TAU])
         self.output = self._ring[0]             # the sample that reaches the controller now
         self.samples = 0
 
@@ -167,10 +183,10 @@ class SensorModel:
         """One control period: measure the truth given, push it into the delay line; ``output``
         is then the sample of ``measurement_delay`` periods ago."""
         self._measure(wrench, theta, theta_dot, tau_J)
-        ring = self._ring
-        ring[self._head] = self._new
-        self._head = (self._head + 1) % ring.shape[0]
-        self.output = ring[self._head]          # oldest slot: written `delay` periods ago
+        rows = self._ring_rows
+        rows[self._head][:] = self._new
+        self._head = (self._head + 1) % len(rows)
+        self.output = rows[self._head]          # oldest slot: written `delay` periods ago
         self.samples += 1
 
     def tare(self):
@@ -199,38 +215,39 @@ class SensorModel:
         return self._quantize(values, self._enc_q, self._enc_quantized, np.empty(N_JOINTS))
 
     def _measure(self, wrench, theta, theta_dot, tau_J, first=False):
-        new = self._new
+        """The sample of this period's truth into ``self._new``: w_meas = Q(LPF(w) + bias + noise)
+        - tare, theta counted, theta_dot differentiated, tau_J + noise (module docstring)."""
         if self.ideal:
+            new = self._new
             new[_WRENCH] = wrench
             new[_THETA] = theta
             new[_THETA_DOT] = theta_dot
             new[_TAU] = tau_J
             return
-        n = self._normals
-        self._rng.standard_normal(out=n)
+        self._rng.standard_normal(out=self._normals)
+        np.multiply(self._noise_scale, self._normals, out=self._scaled)
         if not first:
+            self.bias += self._scaled_drift
             drift = self._drift
-            np.multiply(self._drift_step, n[6:12], out=drift)
-            self.bias += drift
             np.subtract(wrench, self._filtered, out=drift)
             drift *= self._alpha
             self._filtered += drift
-        reading = self._reading
-        np.multiply(self.noise_std, n[:6], out=reading)
-        reading += self._filtered
-        reading += self.bias
-        out = new[_WRENCH]
-        self._quantize(reading, self._ft_q, self._ft_quantized, out)
-        out -= self.tare_offset
-        theta_meas = new[_THETA]
-        self._quantize(theta, self._enc_q, self._enc_quantized, theta_meas)
-        velocity = new[_THETA_DOT]
+        np.add(self._scaled_noise, self._filtered, out=self._uncounted_wrench)
+        self._uncounted_wrench += self.bias
+        self._uncounted_theta[:] = theta
+        counted = self._new_counted
+        if self._all_quantized:                   # the usual case: in place, no temporaries
+            np.divide(self._uncounted, self._quantum, out=counted)
+            np.rint(counted, out=counted)
+            counted *= self._quantum
+        else:
+            self._quantize(self._uncounted, self._quantum, self._quantized, counted)
+        self._new_wrench -= self.tare_offset
+        theta_meas, velocity = self._new_theta, self._new_theta_dot
         if first:
             velocity[:] = 0.0
         else:
             np.subtract(theta_meas, self._theta_prev, out=velocity)
             velocity *= 1.0 / self.period
         self._theta_prev[:] = theta_meas
-        torque = new[_TAU]
-        np.multiply(self.torque_noise_std, n[12:19], out=torque)
-        torque += tau_J
+        np.add(self._scaled_torque, tau_J, out=self._new_tau)

@@ -48,7 +48,6 @@ import array
 import math
 import time
 
-import mujoco
 import numpy as np
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -87,9 +86,9 @@ _WARN_PERIOD = 1.0          # s, throttle of repeated warnings
 # is reported once (and again when it is back); a period skipped now and then is not (debug)
 RATE_SHORTFALL = 0.9
 # A live change of joint_stiffness, joint_damping or tool_mass is refused if it would make the
-# explicit RK4 integration unstable (the joint-7 mode with the light tool reaches RK4's limit at
-# K_7 ~ 26600 Nm/rad, D_7 ~ 3 Nms/rad; beyond, the state turns non-finite within a few periods and
-# the simulator stops for good). Test: one integration step, linearised at the current state by
+# integration unstable (the joint-7 mode with the light tool reaches the limit at K_7 ~ 1.1e4 Nm/rad
+# with implicitfast at 0.25 ms, ~2.0e4 with RK4; implicitfast takes any damping, RK4 refused D_7 > ~3
+# Nms/rad; beyond, the state turns non-finite within a few periods and the simulator stops for good). Test: one integration step, linearised at the current state by
 # central differences, with the new values and a time step STABILITY_TIMESTEP_MARGIN times the
 # real one, must not grow a perturbation more than STABILITY_GROWTH_LIMIT-fold. Physical motion
 # grows far slower (an arm sagging under gravity with the motor torque held: 1.00002 per step).
@@ -111,7 +110,10 @@ _PARAMETERS = {
                      'false: real time (read at start-up)', None, False),
     'real_time_factor': (_D, 'real-time mode: simulated time / wall time', (0.01, 100.0), True),
     'control_period': (_D, 'control period, s (read at start-up)', (1e-4, 0.1), False),
-    'physics_substeps': (_I, 'RK4 sub-steps per control period (read at start-up)', (1, 1000), False),
+    'integrator': (_S, "'implicitfast' (semi-implicit Euler, velocity forces implicit, one model "
+                       "evaluation per sub-step) or 'rk4' (four) (read at start-up; docs/integration.md)",
+                   None, False),
+    'physics_substeps': (_I, 'integration sub-steps per control period (read at start-up)', (1, 1000), False),
     'command_timeout': (_D, 'real time: no motor_torques for this long (wall time, s) engages the '
                             'brakes', (1e-3, 60.0), True),
     'republish_period': (_D, 'lock-step: re-publish the state while waiting, s wall time '
@@ -256,7 +258,8 @@ class SimNode(Node):
         self._period_ns = int(round(self.physics.config.control_period * 1e9))
         self._clock_every = self._clock_decimation(values['clock_period'])
 
-        self._command = self.physics.gravity_torques(self.physics.q0)   # lock-step: hold still
+        limits = self.physics.torque_limits     # lock-step: hold still (checked like a command)
+        self._command = np.clip(self.physics.gravity_torques(self.physics.q0), -limits, limits)
         self._have_command = False
         self.accepted_commands = 0
         self.rejected_commands = 0
@@ -395,7 +398,7 @@ class SimNode(Node):
         if self._failed:
             return False
         try:
-            self.physics.step(self._command)
+            self.physics.step(self._command, checked=True)     # _on_torques checked and clipped it
         except (RuntimeError, ValueError) as error:
             self._failed = True
             self.get_logger().error(f'physics stopped: {error}')
@@ -629,52 +632,16 @@ class SimNode(Node):
         if not growth <= STABILITY_GROWTH_LIMIT:
             step_ms = p.config.timestep * 1e3
             raise ValueError(
-                f'{", ".join(sorted(names))} refused: the simulation would be unstable (one RK4 step of '
+                f'{", ".join(sorted(names))} refused: the simulation would be unstable (one '
+                f'{p.config.integrator} step of '
                 f'{STABILITY_TIMESTEP_MARGIN:g} x {step_ms:g} ms, linearised here, grows a perturbation '
                 f'{growth:.4g}-fold, at most {STABILITY_GROWTH_LIMIT:g} allowed); lower joint_stiffness or '
                 'joint_damping, or start with more physics_substeps')
 
     def _integration_growth(self, stiffness, damping, tool_mass):
-        """Spectral radius of one physics step (time step x STABILITY_TIMESTEP_MARGIN) linearised at
-        the current state by central differences, with the given K, D and tool mass. The state and
-        the model are left as they were."""
-        p = self.physics
-        m, d = p.model, p.data
-        old = (p.joint_stiffness, p.joint_damping, p.tool_mass)
-        timestep = m.opt.timestep
-        scratch = mujoco.MjData(m)
-        nq, nv = m.nq, m.nv
-        q0, v0 = d.qpos.copy(), d.qvel.copy()
-
-        def step(q, v):
-            mujoco.mj_copyData(scratch, m, d)
-            scratch.qpos[:], scratch.qvel[:] = q, v
-            mujoco.mj_step(m, scratch)
-            return np.concatenate([scratch.qpos, scratch.qvel])
-
-        try:
-            p.set_joint_elasticity(list(stiffness), list(damping))
-            if tool_mass != old[2]:
-                p.set_tool_mass(tool_mass)
-            m.opt.timestep = timestep * STABILITY_TIMESTEP_MARGIN
-            A = np.empty((nq + nv, nq + nv))
-            for i in range(nq + nv):
-                dq, dv = np.zeros(nq), np.zeros(nv)
-                eps = 1e-7 if i < nq else 1e-5
-                if i < nq:
-                    dq[i] = eps
-                else:
-                    dv[i - nq] = eps
-                with np.errstate(all='ignore'):
-                    A[:, i] = (step(q0 + dq, v0 + dv) - step(q0 - dq, v0 - dv)) / (2.0 * eps)
-            if not np.all(np.isfinite(A)):
-                return math.inf
-            return float(np.abs(np.linalg.eigvals(A)).max())
-        finally:
-            m.opt.timestep = timestep
-            p.set_joint_elasticity(list(old[0]), list(old[1]))
-            if tool_mass != old[2]:
-                p.set_tool_mass(old[2])
+        """Growth of one physics step, time step x STABILITY_TIMESTEP_MARGIN, with the given K, D
+        and tool mass (LwrPhysics.integration_growth)."""
+        return self.physics.integration_growth(stiffness, damping, tool_mass, STABILITY_TIMESTEP_MARGIN)
 
     def _apply(self, parameters):
         names = {p.name for p in parameters}

@@ -457,7 +457,9 @@ def _sim_cases():
         (_p('joint_damping', [-1.0] * 7), ['joint_damping', '>= 0']),
         (_p('joint_damping', [INF] * 7), ['joint_damping']),
         (_p('joint_damping', [HUGE] * 7), ['unstable']),
-        (_p('joint_damping', [12.0, 12.0, 5.0, 5.0, 3.0, 1.0, 5.0]), ['unstable']),
+        # inside [1e3, 1e5] but beyond what 0.25 ms integrates (joint 7 up to ~1.1e4, docs/integration.md);
+        # damping is implicit: any finite D_7 is stable (RK4 refused D_7 = 5)
+        (_p('joint_stiffness', [15000.0, 15000.0, 10000.0, 10000.0, 10000.0, 5000.0, 3e4]), ['unstable']),
         (_p('tool_mass', 21.0), ['tool_mass']),
         (_p('tool_mass', -1.0), ['tool_mass']),
         (_p('tool_mass', NAN), ['tool_mass']),

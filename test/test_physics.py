@@ -233,12 +233,13 @@ def _expm(A):
     return result
 
 
-def _elastic_joint_vs_exact(I, B, K, D, c, substeps, tau=1.0, periods=100):
-    """One link (inertia I, no gravity) on an elastic joint built by physics.add_elastic_joint;
-    rotor torque step tau. Exact: x = [q, theta, qd, thetad], Eq. 1-3 are linear here."""
+def _one_joint(I, B, K, D, c, substeps, integrator=None):
+    """One link (inertia I about its axis, no gravity) on an elastic joint built by
+    physics.add_elastic_joint, with the simulator's integrator at 1 ms / substeps: (model, data,
+    (q, theta) qpos addresses, (q, theta) dof addresses)."""
     spec = mujoco.MjSpec()
     spec.option.gravity = [0.0, 0.0, 0.0]
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    spec.option.integrator = physics.INTEGRATORS[integrator or SimConfig().integrator]
     spec.option.timestep = 1e-3 / substeps
     base = spec.worldbody.add_body(name='base')
     link = base.add_body(name='link', pos=[0, 0, 0.1])
@@ -249,53 +250,153 @@ def _elastic_joint_vs_exact(I, B, K, D, c, substeps, tau=1.0, periods=100):
     physics.add_elastic_joint(spec, 'lwr_joint_1', 1, K, D, B, c, 0.0)
     physics.add_motor(spec, 1, 100.0)
     m = spec.compile()
-    d = mujoco.MjData(m)
     jq, jt = m.joint('lwr_joint_1'), m.joint('lwr_motor_1')
-    qa, ta, qv, tv = jq.qposadr[0], jt.qposadr[0], jq.dofadr[0], jt.dofadr[0]
-    d.ctrl[0] = tau
+    return m, mujoco.MjData(m), (jq.qposadr[0], jt.qposadr[0]), (jq.dofadr[0], jt.dofadr[0])
+
+
+def _exact_two_mass(I, B, K, D, c):
+    """Eq. 1-3 of one joint as x' = A x, x = [q, theta, qd, thetad, tau] (tau held)."""
     A = np.zeros((5, 5))
     A[0, 2] = A[1, 3] = 1.0
     A[2] = [-K / I, K / I, -D / I, D / I, 0.0]                       # I qdd = tau_J
     A[3] = [K / B, -K / B, D / B, -(D + c) / B, 1.0 / B]             # B thdd = tau - tau_J - c thd
-    E = _expm(A * 1e-3)
-    x = np.array([0.0, 0.0, 0.0, 0.0, tau])
-    err_pos = err_tau = peak_tau = 0.0
-    for _ in range(periods):
-        for _ in range(substeps):
+    return A
+
+
+# the wrist-like stiff joint (the arm's highest mode: joint 7 with the light tool, ~800 Hz) and a
+# big joint (~35 Hz); (I, B, K, D, c)
+WRIST = (2e-4, 0.06, 5e3, 0.2, 0.1)
+BIG = (1.5, 0.4, 1.5e4, 12.0, 0.5)
+
+
+@pytest.mark.parametrize('joint', [BIG, WRIST], ids=['big', 'wrist'])
+def test_a_substep_is_semi_implicit_euler_of_eq_1_to_3(joint):
+    """MuJoCo's implicitfast sub-step on the elastic joint IS the recurrence
+    (M + h diag(D_v)) a = f(x, v), v' = v + h a, q' = q + h v' of Eq. 1-3 (M = diag(I, B + rotor
+    body); D_v = d(-f)/dv, the joint damping D between link and rotor and the motor friction c on
+    the rotor, implicit on its diagonal only: MuJoCo's velocity derivative keeps the sparsity of
+    the kinematic tree, and link and rotor are siblings). 400 sub-steps after a 1 Nm torque step
+    agree to rounding (each sub-step a 2x2 solve and a few products, ~10 eps relative; the states
+    grow ~linearly, so 400 x 10 eps of the largest value). A wrong K, D, sign or B, the full D_v
+    implicit or none of it is off by orders of magnitude (1e-4 to 1e3 here)."""
+    I, B, K, D, c = joint
+    h, tau = 2.5e-4, 1.0
+    m, d, (qa, ta), (qv, tv) = _one_joint(*joint, 4)
+    M = np.diag([I, B + physics.ROTOR_MASS])                    # the rotor body's inertia 1e-12
+    Dv = np.diag([D, D + c])
+    x, v = np.zeros(2), np.zeros(2)
+    d.ctrl[0] = tau
+    worst = scale = 0.0
+    for _ in range(100):
+        mujoco.mj_step(m, d, 4)
+        for _ in range(4):
+            tau_J = K * (x[1] - x[0]) + D * (v[1] - v[0])
+            f = np.array([tau_J, tau - tau_J - c * v[1]])
+            v = v + h * np.linalg.solve(M + h * Dv, f)
+            x = x + h * v
+        mine = np.array([d.qpos[qa], d.qpos[ta], d.qvel[qv], d.qvel[tv]])
+        worst = max(worst, np.abs(mine - np.r_[x, v]).max())
+        scale = max(scale, np.abs(np.r_[x, v]).max())
+    assert scale > 1e-3                                         # it moved: the check is not vacuous
+    assert worst <= 400 * 10 * EPS * scale
+
+
+def _discrete_elastic_mode(I, B, K, D, c=0.0, h=2.5e-4):
+    """The elastic mode of one sub-step of the scheme above, closed form: with the implicit part
+    of the damping the inertias are I' = I + h D, B' = B + h (D + c), the rest is symplectic Euler
+    with explicit damping, so the mode (omega'^2 = K (1/I' + 1/B'), c' = D (1/I' + 1/B'), exact
+    for c = 0) has |lambda|^2 = 1 - h c', cos(arg lambda) = (2 - h c' - (omega' h)^2) /
+    (2 |lambda|); and the exact solution's exp((-zeta omega +- i omega_d) h)."""
+    B = B + physics.ROTOR_MASS
+    I_h, B_h = I + h * D, B + h * (D + c)
+    omega2_h, c_h = K * (1 / I_h + 1 / B_h), D * (1 / I_h + 1 / B_h)
+    radius = np.sqrt(1 - h * c_h)
+    angle = np.arccos((2 - h * c_h - omega2_h * h * h) / (2 * radius))
+    omega, c_e = np.sqrt(K * (1 / I + 1 / B)), D * (1 / I + 1 / B)
+    zeta = c_e / (2 * omega)
+    return (radius, angle), (np.exp(-zeta * omega * h), omega * np.sqrt(1 - zeta ** 2) * h), omega * h
+
+
+def test_elastic_modes_frequency_and_damping_errors_of_the_integrator():
+    """The method's error on an elastic mode, derived (_discrete_elastic_mode): symplectic Euler
+    puts a mode's frequency high by ~(omega h)^2 / 24 and keeps its amplitude; the implicit
+    damping adds h D to the inertias, which lowers it by ~h c_e / 2 and leaves the damping rate
+    low by ~h c_e / 2 (c_e = 2 zeta omega). MuJoCo's sub-step has exactly these eigenvalues (its
+    one-step map from unit states, to the rounding of a 4x4 eigenproblem, 1e-12). At the default
+    0.25 ms: the wrist mode (omega h 1.25) +1.0 % in frequency (the two effects nearly cancel),
+    11 % underdamped; the big joint's (omega h 0.054) -0.07 % and 0.2 %; both stable, the wrist
+    mode's eigenvalues at |lambda| 0.89. (RK4 damped the wrist mode 18 % too much.)"""
+    h = 2.5e-4
+    for joint, frequency_error, damping_error in ((WRIST, (0.0, 0.02), (-0.12, -0.10)),
+                                                  (BIG, (-1e-3, -5e-4), (-3e-3, -1e-3))):
+        I, B, K, D, _ = joint
+        m, d, _, _ = _one_joint(I, B, K, D, 0.0, 4)              # c = 0: D proportional to K
+        Phi = np.empty((4, 4))
+        for k in range(4):                                      # the system is linear: columns
+            mujoco.mj_resetData(m, d)
+            state = np.eye(4)[k]
+            d.qpos[:2], d.qvel[:2] = state[:2], state[2:]
             mujoco.mj_step(m, d)
-        x = E @ x
-        tau_j = K * (d.qpos[ta] - d.qpos[qa]) + D * (d.qvel[tv] - d.qvel[qv])
-        tau_j_exact = K * (x[1] - x[0]) + D * (x[3] - x[2])
-        err_pos = max(err_pos, abs(d.qpos[qa] - x[0]), abs(d.qpos[ta] - x[1]))
-        err_tau = max(err_tau, abs(tau_j - tau_j_exact))
-        peak_tau = max(peak_tau, abs(tau_j_exact))
-    return err_pos, err_tau, peak_tau, x
+            Phi[:, k] = np.r_[d.qpos[:2], d.qvel[:2]]
+        lam = max(np.linalg.eigvals(Phi), key=lambda z: z.imag)
+        (radius, angle), (radius_x, angle_x), omega_h = _discrete_elastic_mode(I, B, K, D)
+        assert abs(lam) == pytest.approx(radius, rel=1e-12, abs=0)
+        assert np.angle(lam) == pytest.approx(angle, rel=1e-12, abs=0)
+        freq = angle / angle_x - 1.0
+        damp = np.log(radius) / np.log(radius_x) - 1.0
+        assert frequency_error[0] < freq < frequency_error[1]
+        assert damping_error[0] < damp < damping_error[1]
+        assert radius < 1.0                                      # a damped mode stays damped
 
 
-def test_elastic_joint_matches_exact_two_mass_solution():
-    """Eq. 1-3 with the default 4 RK4 sub-steps (0.25 ms) against the exact linear solution.
+@pytest.mark.parametrize('joint', [BIG, WRIST], ids=['big', 'wrist'])
+def test_elastic_joint_follows_the_exact_two_mass_solution(joint):
+    """A 1 Nm torque step (its first sub-step centred as LwrPhysics.step does) against the exact
+    solution of Eq. 1-3 over 0.1 s. tau_J's error is the elastic mode's (amplitude A = I/(I+B) Nm,
+    the link's share of the step): the phase and amplitude errors per sub-step of the closed form
+    (_discrete_elastic_mode) accumulated over the N = 400 sub-steps without crediting the decay,
+    at most 2 A (the mode cannot grow): big joint 1.6e-2 Nm (measured 3.9e-3), wrist 6.6e-3
+    (measured 1.3e-3, its phase lost but damped out within a few ms). The method is of first
+    order: half the step, half the error (within 20 %)."""
+    I, B, K, D, c = joint
+    A = _exact_two_mass(I, B, K, D, c)
+    E = _expm(A * 1e-3)
 
-    Error bounds over 0.1 s after a 1 Nm torque step:
-    big joint (I 1.5, B 0.4 kg m^2, K 1.5e4, D 12, ~35 Hz): positions 1e-10 rad, tau_J 1e-6 rel.;
-    wrist-like stiff joint (I 2e-4, B 0.06, K 5e3, D 0.2, ~800 Hz): positions 1e-7 rad,
-    tau_J 3e-4 Nm (= 3e-4 of the applied step; this mode is 5 % off in its own tiny amplitude).
-    """
-    err_pos, err_tau, peak, x = _elastic_joint_vs_exact(1.5, 0.4, 1.5e4, 12.0, 0.5, 4)
+    def errors(substeps):
+        m, d, (qa, ta), (qv, tv) = _one_joint(I, B, K, D, c, substeps)
+        x = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
+        err_tau = err_pos = 0.0
+        for k in range(100):
+            d.ctrl[0] = 0.5 if k == 0 else 1.0
+            mujoco.mj_step(m, d)
+            d.ctrl[0] = 1.0
+            mujoco.mj_step(m, d, substeps - 1)
+            x = E @ x
+            tau_j = K * (d.qpos[ta] - d.qpos[qa]) + D * (d.qvel[tv] - d.qvel[qv])
+            err_tau = max(err_tau, abs(tau_j - (K * (x[1] - x[0]) + D * (x[3] - x[2]))))
+            err_pos = max(err_pos, abs(d.qpos[qa] - x[0]), abs(d.qpos[ta] - x[1]))
+        return err_tau, err_pos, x
+    err_tau, err_pos, x = errors(4)
     assert x[0] > 1e-3                                    # it moved: the check is not vacuous
-    assert err_pos < 1e-10 and err_tau < 1e-6 * peak
-    err_pos, err_tau, peak, x = _elastic_joint_vs_exact(2e-4, 0.06, 5e3, 0.2, 0.1, 4)
-    assert x[0] > 1e-2
-    assert err_pos < 1e-7 and err_tau < 3e-4
-    # wrong sign or missing stiffness would be off by orders of magnitude; halving h -> ~16x
-    err_fine = _elastic_joint_vs_exact(2e-4, 0.06, 5e3, 0.2, 0.1, 8)[1]
-    assert err_fine < err_tau / 8
+    amplitude = I / (I + B)
+    (radius, angle), (radius_x, angle_x), _ = _discrete_elastic_mode(I, B, K, D, c)
+    per_step = abs(angle - angle_x) + abs(np.log(radius) - np.log(radius_x))
+    assert err_tau < amplitude * min(2.0, 400 * per_step)
+    fine_tau, fine_pos, _ = errors(8)
+    assert err_pos / fine_pos == pytest.approx(2.0, rel=0.2)
+    if joint is BIG:                                      # the wrist's phase is lost at both steps
+        assert err_tau / fine_tau == pytest.approx(2.0, rel=0.2)
 
 
-def test_full_arm_integration_converged():
-    """Default 4 sub-steps vs 32 sub-steps (reference), square-wave torques around g(q0) that
-    excite the elastic modes, 0.3 s: |dq| < 2e-5 rad, |d tau_J| < 5e-3 Nm."""
-    def run(substeps):
-        p = LwrPhysics(SimConfig(physics_substeps=substeps))
+def test_full_arm_integration_converges_at_first_order():
+    """The default (implicitfast, 4 sub-steps) against a converged reference (RK4, 32 sub-steps),
+    square-wave torques around g(q0) that excite the elastic modes, 0.3 s: the error halves with
+    the step (8 and 16 sub-steps: first order, within 10 %), so it is the method's h-proportional
+    error, at 0.25 ms 2.2e-4 rad and 0.13 Nm of tau_J (the 10 Nm square wave through the 34 Hz
+    modes of joints 1-2); RK4 at 4 sub-steps was 1.2e-6 rad and 1.1e-3 Nm. Without the centred
+    first sub-step (the new torque acting h/2 early) tau_J's error was 0.40 Nm."""
+    def run(substeps, integrator='implicitfast'):
+        p = LwrPhysics(SimConfig(physics_substeps=substeps, integrator=integrator))
         g = p.gravity_torques()
         amplitude = np.array([5.0, 10.0, 3.0, 5.0, 2.0, 1.0, 0.5])
         qs, taus = [], []
@@ -304,11 +405,84 @@ def test_full_arm_integration_converged():
             qs.append(p.q)
             taus.append(p.tau_J)
         return np.array(qs), np.array(taus)
-    q_ref, tau_ref = run(32)
-    q, tau = run(4)
+    q_ref, tau_ref = run(32, 'rk4')
     assert np.ptp(q_ref, axis=0).max() > 5e-3                       # it moved
-    assert np.abs(q - q_ref).max() < 2e-5
-    assert np.abs(tau - tau_ref).max() < 5e-3
+    errors = []
+    for substeps in (4, 8, 16):
+        q, tau = run(substeps)
+        errors.append((np.abs(q - q_ref).max(), np.abs(tau - tau_ref).max()))
+    errors = np.array(errors)
+    np.testing.assert_allclose(errors[:-1] / errors[1:], 2.0, rtol=0.1)
+    assert errors[0, 0] < 2.5e-4 and errors[0, 1] < 0.15
+
+
+def test_accepted_joint_stiffness_is_stable():
+    """The live check (integration_growth at 1.15 x the time step, at most 1.01; sim_node.py)
+    accepts joint 7 up to ~1.1e4 Nm/rad with the light tool at 0.25 ms (its mode at omega h ~ 1.8)
+    and K = 1e3 everywhere; the plant at the largest accepted value and at 1e3 stays stable under
+    1 s of square-wave torques (its largest speed and tau_J within 3 x the default plant's: 2 x with K 1e3), and a
+    value the check refuses (1.3 x that) diverges within 0.3 s (ten times beyond, or non-finite):
+    the check is neither blind nor far off."""
+    p = LwrPhysics()
+    K0, D0 = list(p.joint_stiffness), list(p.joint_damping)
+
+    def accepted(K):
+        return p.integration_growth(K, D0, p.tool_mass, 1.15) <= 1.01
+    low, high = 5e3, 1e5                                           # K_7: accepted, refused
+    assert accepted(K0) and not accepted(K0[:6] + [high])
+    for _ in range(12):
+        mid = (low * high) ** 0.5
+        low, high = (mid, high) if accepted(K0[:6] + [mid]) else (low, mid)
+    assert 9e3 < low < 1.3e4
+    assert accepted([1e3] * 7)
+
+    def excited(K, periods=1000):
+        plant = LwrPhysics(SimConfig(joint_stiffness=K))
+        g = plant.gravity_torques()
+        amplitude = np.array([5.0, 10.0, 3.0, 5.0, 2.0, 1.0, 0.5])
+        try:
+            for k in range(periods):
+                plant.step(g + amplitude * (1 if (k // 20) % 2 == 0 else -1))
+        except RuntimeError:                                       # diverged
+            return np.inf, np.inf
+        return np.abs(plant.q_dot).max(), np.abs(plant.tau_J).max()
+    speed, torque = excited(K0)                                   # the default plant's motion
+    for K in (K0[:6] + [low], [1e3] * 7):
+        largest_speed, largest_torque = excited(K)
+        assert largest_speed < 3.0 * speed and largest_torque < 3.0 * torque
+    largest_speed, largest_torque = excited(K0[:6] + [1.3 * low], periods=300)
+    assert largest_speed > 10.0 * speed or largest_torque > 10.0 * torque
+
+
+def test_a_step_starts_from_the_evaluation_of_its_state():
+    """step() takes data's position and velocity stages as they are (mj_step2 for the first
+    sub-step) and ends with mj_forward of the new state: bit-identical to the full pipeline,
+    mj_step per sub-step and mj_forward at the end, also after a change of the scene between steps
+    (a setter evaluates again). Its first sub-step holds the mean of the old and the new torque."""
+    def run(full):
+        p, tau0 = _pressed(0.2, gap=1e-3)
+        m, d = p.model, p.data
+        rng = np.random.default_rng(1)
+        out = []
+        for k in range(400):
+            tau = np.clip(tau0 + rng.normal(scale=2.0, size=7), -p.torque_limits, p.torque_limits)
+            if k == 200:
+                p.set_surface(True, p.surface[1] + [0.0, 0.0, 2e-4, 0.0, 0.0, 0.0])
+            if full:
+                old = d.ctrl[p._motor_ids].copy()
+                d.ctrl[p._motor_ids] = (old + tau) * 0.5
+                mujoco.mj_step(m, d)
+                d.ctrl[p._motor_ids] = tau
+                mujoco.mj_step(m, d, p.config.physics_substeps - 1)
+                mujoco.mj_forward(m, d)
+            else:
+                p.step(tau, checked=True)
+            out.append(np.r_[d.qpos, d.qvel, d.sensordata])
+            contacts = max(contacts, d.ncon) if k else d.ncon
+        return np.array(out), contacts
+    (mine, contacts), (full, _) = run(False), run(True)
+    assert contacts == 1                                  # the ball touched the plate
+    assert np.array_equal(mine, full)
 
 
 def test_deterministic():
