@@ -9,6 +9,7 @@
 Each ROS measurement runs with SingleThreadedExecutor and rclpy.experimental.EventsExecutor.
 
     python benchmarks/bench_sim.py [--output bench_sim.json] [--duration 2.0] [--quick]
+    python benchmarks/bench_sim.py --compare /tmp/base [--rounds 3]   # physics: this tree vs another
 """
 import argparse
 import json
@@ -43,27 +44,70 @@ def _time_calls(function, periods):
     return wall, cpu
 
 
+def _stepper(p, tau):
+    """One period as the node runs it: a command it has checked and clipped (``checked=True``,
+    where LwrPhysics.step takes it; older versions validate it again)."""
+    import inspect
+    if 'checked' in inspect.signature(p.step).parameters:
+        return lambda: p.step(tau, checked=True)
+    return lambda: p.step(tau)
+
+
 def bench_physics(periods):
+    """LwrPhysics.step per control period: free (holding g(q0)), in contact (a 12 N press on the
+    plate), as the node calls it (``free``, ``contact``) and with its own validation of the
+    command (``contact_validated``)."""
     from lwr_sim.physics import LwrPhysics, SimConfig, BALL_RADIUS
     results = {}
     p = LwrPhysics()
-    g = p.gravity_torques()
+    g = np.clip(p.gravity_torques(), -p.torque_limits, p.torque_limits)
     for _ in range(50):
         p.step(g)
-    results['free'] = _stats_us(*_time_calls(lambda: p.step(g), periods))
+    results['free'] = _stats_us(*_time_calls(_stepper(p, g), periods))
     tcp = p.tcp_pose()[0]
     p = LwrPhysics(SimConfig(surface_enabled=True,
                              surface_pose=[tcp[0], tcp[1], tcp[2] - BALL_RADIUS, 0, 0, 0]))
     tau = p.gravity_torques() + p.tcp_jacobian().T @ np.array([0, 0, -12.0, 0, 0, 0])
+    tau = np.clip(tau, -p.torque_limits, p.torque_limits)
     for _ in range(200):
         p.step(tau)
-    results['contact'] = _stats_us(*_time_calls(lambda: p.step(tau), periods))
+    results['contact'] = _stats_us(*_time_calls(_stepper(p, tau), periods))
+    results['contact_validated'] = _stats_us(*_time_calls(lambda: p.step(tau.copy()), periods))
     results['contacts_active'] = int(p.data.ncon)
     results['state_readout'] = _stats_us(*_time_calls(
         lambda: (p.sensor_wrench(), p.tau_J, p.theta, p.theta_dot, p.q, p.q_dot, p.tcp_pose()),
         periods))
     results['substeps'] = p.config.physics_substeps
+    results['integrator'] = getattr(p.config, 'integrator', 'rk4')
     return results
+
+
+def compare_physics(other, periods, rounds):
+    """bench_physics of this tree and of the source tree ``other`` (e.g. ``git archive main`` of
+    the commit before), each in its own process, interleaved ``rounds`` times (the machine's load
+    drifts): per tree and case the median of the rounds' medians and p99s."""
+    import subprocess
+    import sys
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    trees = {'this': here, 'other': os.path.abspath(other)}
+    runs = {name: [] for name in trees}
+    code = ('import json, sys; sys.path.insert(0, sys.argv[1]); sys.path.insert(1, sys.argv[2]); '
+            'import bench_sim; print(json.dumps(bench_sim.bench_physics(int(sys.argv[3]))))')
+    for _ in range(rounds):
+        for name, tree in trees.items():
+            out = subprocess.run([sys.executable, '-c', code, tree, os.path.join(here, 'benchmarks'),
+                                  str(periods)], capture_output=True, text=True, check=True, cwd=tree)
+            runs[name].append(json.loads(out.stdout.strip().splitlines()[-1]))
+    table = {}
+    for name, results in runs.items():
+        table[name] = {'tree': trees[name], 'integrator': results[0]['integrator'],
+                       'substeps': results[0]['substeps']}
+        for case in ('free', 'contact', 'contact_validated'):
+            for stat in ('median_us', 'p99_us', 'cpu_median_us', 'cpu_p99_us'):
+                table[name][f'{case}_{stat}'] = float(np.median([r[case][stat] for r in results]))
+    for case in ('free', 'contact'):
+        table[f'speed-up {case}'] = table['other'][f'{case}_cpu_median_us'] / table['this'][f'{case}_cpu_median_us']
+    return table
 
 
 def _executor(kind, context):
@@ -317,7 +361,26 @@ def main():
     parser.add_argument('--periods', type=int, default=3000, help='physics periods timed')
     parser.add_argument('--executors', default='single,events',
                         help='comma list of: single, events')
+    parser.add_argument('--compare', metavar='TREE', default=None,
+                        help='physics only: this tree against the source tree TREE (e.g. '
+                             '"git archive main | tar -x -C /tmp/base"), interleaved --rounds times')
+    parser.add_argument('--rounds', type=int, default=3, help='rounds of --compare')
     args = parser.parse_args()
+    if args.compare:
+        table = compare_physics(args.compare, args.periods, args.rounds)
+        print(f"\nLwrPhysics.step per 1 ms period, thread CPU (wall) us, median of {args.rounds} rounds:")
+        print(f"  {'tree':<8}{'integrator':>16}{'free median':>14}{'free p99':>11}{'contact median':>17}"
+              f"{'contact p99':>13}")
+        for name in ('other', 'this'):
+            r = table[name]
+            print(f"  {name:<8}{r['integrator'] + ' x' + str(r['substeps']):>16}"
+                  f"{r['free_cpu_median_us']:>8.1f} ({r['free_median_us']:.0f}){r['free_cpu_p99_us']:>11.1f}"
+                  f"{r['contact_cpu_median_us']:>11.1f} ({r['contact_median_us']:.0f}){r['contact_cpu_p99_us']:>13.1f}")
+        print(f"  speed-up: free {table['speed-up free']:.2f}x, contact {table['speed-up contact']:.2f}x")
+        with open(args.output, 'w', encoding='utf-8') as stream:
+            json.dump(table, stream, indent=2)
+        print(f'written {args.output}')
+        return
 
     import rclpy
     os.environ.setdefault('ROS_DOMAIN_ID', str(np.random.randint(1, 100)))
@@ -341,7 +404,7 @@ def main():
             rclpy.shutdown(context=context)
 
     phys = result['physics']
-    print(f"\nphysics per 1 ms control period ({phys['substeps']} RK4 sub-steps):")
+    print(f"\nphysics per 1 ms control period ({phys['integrator']}, {phys['substeps']} sub-steps):")
     print(f"  {'case':<14}{'median us':>12}{'p99 us':>12}{'max us':>12}")
     for case in ('free', 'contact', 'state_readout'):
         s = phys[case]

@@ -64,7 +64,7 @@ from std_srvs.srv import Trigger
 from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
 from lwr_hybrid_control.throttle import Episode, Listened, ThrottledLog
-from lwr_hybrid_control.messages import fill_pose, fill_wrench, wrench_values
+from lwr_hybrid_control.messages import fill_pose, wrench_values
 from lwr_hybrid_control.scene_views import SceneViews
 from lwr_sim.pacing import RealTimeSchedule
 from lwr_sim.physics import (DISTURBANCE_POINTS, JOINT_NAMES, N_JOINTS, LwrPhysics, SimConfig,
@@ -259,6 +259,7 @@ class SimNode(Node):
         self._clock_every = self._clock_decimation(values['clock_period'])
 
         limits = self.physics.torque_limits     # lock-step: hold still (checked like a command)
+        self._torque_limits, self._lower_torque_limits = limits, -limits
         self._command = np.clip(self.physics.gravity_torques(self.physics.q0), -limits, limits)
         self._have_command = False
         self.accepted_commands = 0
@@ -327,10 +328,14 @@ class SimNode(Node):
         self._link_views = self._attach_arrays(self._msg_link, ('position', 'velocity'))
         self._msg_wrench = WrenchStamped()
         self._msg_wrench.header.frame_id = SENSOR_FRAME
+        self._wrench_force, self._wrench_torque = self._msg_wrench.wrench.force, self._msg_wrench.wrench.torque
         self._msg_tcp = PoseStamped()
         self._msg_tcp.header.frame_id = BASE_FRAME
         self._msg_clock = ClockMsg()
         self._msg_rtf = Float64()
+        # one stamp object for every message of a period: publish_state writes it once
+        for msg in (self._msg_joint, self._msg_link, self._msg_wrench, self._msg_tcp):
+            msg.header.stamp = self._msg_clock.clock
 
     @staticmethod
     def _attach_arrays(msg, fields):
@@ -361,32 +366,25 @@ class SimNode(Node):
         somebody subscribes (asked every 100 periods; they cost ~70 us of CPU per period otherwise,
         benchmarks/bench_all.py)."""
         p = self.physics
-        ns = self.sim_time_ns
-        sec, nanosec = divmod(ns, 1_000_000_000)
-        stamp = self._msg_clock.clock
-        stamp.sec, stamp.nanosec = sec, nanosec
-        if p.steps % self._clock_every == 0:
+        steps = p.steps
+        stamp = self._msg_clock.clock          # the stamp of every message (_make_messages)
+        stamp.sec, stamp.nanosec = divmod(steps * self._period_ns, 1_000_000_000)
+        if steps % self._clock_every == 0:
             self._pub_clock.publish(self._msg_clock)
         # the wrench before the joint state: a controller stepping on joint_states then acts on the
         # F/T reading of the same period, not of the one before
-        ws = self._msg_wrench
-        ws.header.stamp = stamp
         sensors = p.sensors                    # what the robot measures (lwr_sim.sensors)
-        fill_wrench(ws, sensors.wrench.tolist())
-        self._pub_wrench.publish(ws)
-        js = self._msg_joint
-        js.header.stamp = stamp
+        f, m = self._wrench_force, self._wrench_torque
+        f.x, f.y, f.z, m.x, m.y, m.z = sensors.wrench.tolist()
+        self._pub_wrench.publish(self._msg_wrench)
         position, velocity, effort = self._joint_views
         sensors.fill_motor_state(position, velocity, effort)
-        self._pub_joint.publish(js)
+        self._pub_joint.publish(self._msg_joint)
         if self._link_listened():
-            ls = self._msg_link
-            ls.header.stamp = stamp
             p.fill_link_state(*self._link_views)
-            self._pub_link.publish(ls)
+            self._pub_link.publish(self._msg_link)
         if self._tcp_listened():
             ps = self._msg_tcp
-            ps.header.stamp = stamp
             position, quat = p.tcp_pose()
             fill_pose(ps, position.tolist(), quat.tolist())
             self._pub_tcp.publish(ps)
@@ -486,8 +484,9 @@ class SimNode(Node):
                 self.rejected_commands += 1
                 bad = [i for i, v in enumerate(tau) if not math.isfinite(v)]
                 return self._reject('motor_torques', f'NaN/Inf at index {bad}')
-            limits = self.physics.torque_limits
-            np.clip(tau, -limits, limits, out=tau)
+            # clipped to the limits (finite values: min then max is np.clip's result)
+            np.minimum(tau, self._torque_limits, out=tau)
+            np.maximum(tau, self._lower_torque_limits, out=tau)
             self._command = tau
             self._have_command = True
             self.accepted_commands += 1
