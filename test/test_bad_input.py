@@ -590,7 +590,7 @@ def test_bad_parameters_of_both_nodes_are_refused_with_a_reason_and_nothing_chan
             assert result.successful, (name, result.reason)
         assert core.config == config0
         # what the simulator accepts on purpose: integers for doubles, and the edges of its ranges
-        for name, value, expected in (('tool_mass', 1, 1.0), ('joint_stiffness', [20000] * 7, [2e4] * 7),
+        for name, value, expected in (('tool_mass', 1, 1.0), ('joint_stiffness', [10000] * 7, [1e4] * 7),
                                       ('tool_mass', 0.3, 0.3),
                                       ('joint_stiffness', list(physics0[0]), list(physics0[0]))):
             result, = sim.set_parameters([_p(name, value)])

@@ -189,8 +189,13 @@ def test_parameters_validated_and_refused(ros_context):
     np.testing.assert_allclose(sim.physics.data.mocap_pos[sim.physics._hole_mocap], [-0.5, 0.1, 0.2])
     result, = sim.set_parameters([Parameter('tool', value='peg')])
     assert not result.successful and 'start-up' in result.reason
+    result, = sim.set_parameters([Parameter('joint_stiffness', value=[1e4] * 7)])
+    assert result.successful and np.allclose(sim.physics.joint_stiffness, 1e4)
+    # joint 7 at 2e4 (its mode ~1.6 kHz, omega h 2.5 at 0.25 ms) is beyond the integration's reach
+    # (docs/integration.md): refused, naming the remedy
     result, = sim.set_parameters([Parameter('joint_stiffness', value=[2e4] * 7)])
-    assert result.successful and np.allclose(sim.physics.joint_stiffness, 2e4)
+    assert not result.successful and 'unstable' in result.reason and 'physics_substeps' in result.reason
+    assert np.allclose(sim.physics.joint_stiffness, 1e4)
     result, = sim.set_parameters([Parameter('tool_compensation', value=False)])
     assert result.successful and not sim.physics.config.tool_compensation
     sim.destroy_node()
