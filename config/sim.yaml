@@ -19,8 +19,8 @@ lwr_sim:
     # Integration (docs/integration.md; read at start-up): 'implicitfast' = MuJoCo's semi-implicit
     # Euler with the velocity-dependent forces (joint damping D, motor friction, brake damping)
     # implicit, one model evaluation per sub-step; 'rk4' = the classical Runge-Kutta, four per
-    # sub-step (the previous default: 2.75x the cost per period in contact, for the same figures of
-    # the experiments within 0.02 N / 0.03 mm).
+    # sub-step (the previous default: ~2.7x the cost per period in contact, for the same figures of
+    # the experiments within 0.02 N / 0.15 mm).
     integrator: implicitfast
     # Sub-steps per control period. 4 -> h = 0.25 ms: the stiffest elastic mode (joint 7 with the
     # 0.3 kg tool, 802 Hz) has omega*h = 1.26: implicitfast is stable to omega*h = 2 (2.2 with that

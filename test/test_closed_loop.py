@@ -373,8 +373,12 @@ def test_bad_input_is_refused_and_the_robot_keeps_still(ros_context):
         running = t > 0.2
         assert running.sum() > 500                         # the controller kept answering
         assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= limits + 1e-9)
-        # the sim applied the controller's torques, not the refused ones
-        np.testing.assert_array_equal(system.sim.command, tau[-1])   # float64 through the topic: the same bits
+        # the sim applied the controller's torques, not the refused ones: float64 through the topic,
+        # the same bits as the last one recorded or, when the run stopped between the simulator's
+        # callback and the recorder's (lock-step: which of the two runs first is the executor's
+        # choice), as the controller's last published one
+        published = np.array(system.controller._torque_msg.data)
+        assert any(np.array_equal(system.sim.command, candidate) for candidate in (tau[-1], published))
     finally:
         system.close()
 
