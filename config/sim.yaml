@@ -23,11 +23,11 @@ lwr_sim:
     # the experiments within 0.02 N / 0.15 mm).
     integrator: implicitfast
     # Sub-steps per control period. 4 -> h = 0.25 ms: the stiffest elastic mode (joint 7 with the
-    # 0.3 kg tool, 802 Hz) has omega*h = 1.26: implicitfast is stable to omega*h = 2 (2.2 with that
-    # mode's damping) and puts it 8 % high in frequency, 12 % low in damping (a 34 Hz mode of joints
-    # 1-2: 0.01 % and 0.5 %); first order in h otherwise (test_physics.py: reference solution, full
-    # arm against a converged run). Live stiffness changes are checked against that limit (joint 7
-    # accepted up to ~1.1e4 Nm/rad with the light tool at 4 sub-steps, ~2.4e4 at 6, sim_node.py).
+    # 0.3 kg tool, 802 Hz) has omega*h = 1.25: implicitfast (stable to omega*h ~ 2) puts it 1.3 %
+    # high in frequency, 11 % low in damping (the 34 Hz mode of joints 1-2: -0.07 % and -0.2 %);
+    # first order in h otherwise (test_physics.py: reference solution, full arm against a
+    # converged run). Live stiffness changes are checked against the limit (joint 7 accepted up to
+    # ~1.1e4 Nm/rad with the light tool at 4 sub-steps, ~2.4e4 at 6; sim_node.py).
     physics_substeps: 4
     # --- pacing (live) ---------------------------------------------------------------------------
     # Real-time mode: simulated time / wall time (1.0 = real time, 1 kHz).

@@ -61,7 +61,7 @@ damping). One model evaluation per sub-step (RK4: four) and none wasted: :meth:`
 starts from the evaluation of the published state (its position and velocity stages do not depend
 on the motor torque) and ends with one of the new state, whose sensors it publishes. The elastic
 modes and the method's errors and stability limit: docs/integration.md (the highest mode, joint 7
-with the light tool, 802 Hz, omega h = 1.25: frequency +1 %, damping -11 % of its own, stable to
+with the light tool, 802 Hz, omega h = 1.25: frequency +1.3 %, damping -11 % of its own, stable to
 omega h ~ 2; first order elsewhere). The first sub-step holds the mean of the old and the new
 torque (the velocity update is the impulse over [t - h/2, t + h/2]). ``integrator: rk4`` is the
 previous scheme (4 evaluations per sub-step, one more per period for the sensors).

@@ -323,8 +323,8 @@ def test_elastic_modes_frequency_and_damping_errors_of_the_integrator():
     damping adds h D to the inertias, which lowers it by ~h c_e / 2 and leaves the damping rate
     low by ~h c_e / 2 (c_e = 2 zeta omega). MuJoCo's sub-step has exactly these eigenvalues (its
     one-step map from unit states, to the rounding of a 4x4 eigenproblem, 1e-12). At the default
-    0.25 ms: the wrist mode (omega h 1.25) +1.0 % in frequency (the two effects nearly cancel),
-    11 % underdamped; the big joint's (omega h 0.054) -0.07 % and 0.2 %; both stable, the wrist
+    0.25 ms: the wrist mode (omega h 1.25) +1.3 % in frequency (the two effects nearly cancel),
+    11 % underdamped; the big joint's (omega h 0.054) -0.07 % and 0.16 %; both stable, the wrist
     mode's eigenvalues at |lambda| 0.89. (RK4 damped the wrist mode 18 % too much.)"""
     h = 2.5e-4
     for joint, frequency_error, damping_error in ((WRIST, (0.0, 0.02), (-0.12, -0.10)),
