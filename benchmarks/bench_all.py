@@ -25,13 +25,21 @@
                  HybridController.step returns its first torques again (class attributes replaced
                  in this process or in the node processes, --role; the node code is not changed)
 
+  8 experiments  every experiment of the runner (transitions, insertion, invariance too) with its
+                 recording, as ``python -m lwr_hybrid_control.experiment`` runs it: simulated time
+                 against the wall time of set-up, loop, recording.mcap, plot (bench_experiments.py);
+                 --experiments NAMES, --experiments-short, --animation (off: no GIF rendered)
+
 Layouts: ``inproc`` = all nodes in one process, one rclpy EventsExecutor (lwr_hybrid_control.harness
 .System, as bringup/experiment run them); ``procs`` = ``python -m lwr_sim.sim_node`` and ``python -m
 lwr_hybrid_control.controller_node`` as subprocesses (as the launch file runs them), measured from
 this process over ROS topics, stopped with SIGINT (exit codes and times are reported).
 
     python benchmarks/bench_all.py [--output bench_all.json] [--realtime-seconds 60]
-        [--layouts inproc,procs] [--sections messaging,lockstep,realtime,compute,breakdown,profile,floor]
+        [--layouts inproc,procs] [--sections messaging,lockstep,realtime,compute,breakdown,profile,floor,
+                                  experiments]
+
+Two commits side by side on this machine, interleaved, in one table: benchmarks/compare.py.
 
 What-if of the simulator's catch-up (real time): --sim-max-catch-up N replaces
 sim_node._MAX_CATCH_UP (periods simulated per timer tick when behind, 1) in both layouts.
@@ -58,9 +66,16 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 import numpy as np  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
-if HERE not in sys.path:
-    sys.path.insert(0, HERE)
+# The tree measured: this checkout, or the one benchmarks/compare.py extracted (LWR_BENCH_TREE), first
+# on sys.path (an editable install elsewhere would otherwise be imported); its own benchmark helpers
+# (bench_sim, bench_controller: they call its API) where it has them, else this checkout's.
+ROOT = os.path.abspath(os.environ.get('LWR_BENCH_TREE') or os.path.dirname(HERE))
+HELPERS = (os.path.join(ROOT, 'benchmarks')
+           if os.path.isfile(os.path.join(ROOT, 'benchmarks', 'bench_sim.py')) else HERE)
+for _path in (HELPERS, ROOT):
+    if _path in sys.path:
+        sys.path.remove(_path)
+    sys.path.insert(0, _path)
 
 PERIOD = 1e-3               # s, the control period of the real-time mode
 LATE = 1e-3                 # s, a period whose state is later than this is a deadline miss
@@ -112,6 +127,7 @@ def machine_info():
             'rmw': os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp (default)'),
             'ros_domain_id': os.environ.get('ROS_DOMAIN_ID'),
             'discovery_range': os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}
+    info['modules'] = imported_modules()
     with contextlib.suppress(OSError, subprocess.SubprocessError):
         info['git_head'] = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT,
                                           capture_output=True, text=True, timeout=10).stdout.strip()
@@ -119,6 +135,14 @@ def machine_info():
                                text=True, timeout=10).stdout.split('\n')
         info['git_uncommitted'] = [line[3:] for line in dirty if line.strip()]
     return info
+
+
+def imported_modules():
+    """Where the measured packages were imported from (the tree measured, ROOT, first on sys.path)."""
+    import lwr_hybrid_control
+    import lwr_sim
+    return {'lwr_hybrid_control': lwr_hybrid_control.__file__, 'lwr_sim': lwr_sim.__file__,
+            'benchmark_helpers': HELPERS}
 
 
 def load_average():
@@ -197,7 +221,7 @@ def ros_env():
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env['PYTHONUNBUFFERED'] = '1'
-    paths = [ROOT, HERE] + ([env['PYTHONPATH']] if env.get('PYTHONPATH') else [])
+    paths = [ROOT, HELPERS] + ([env['PYTHONPATH']] if env.get('PYTHONPATH') else [])
     env['PYTHONPATH'] = os.pathsep.join(paths)
     return env
 
@@ -1284,6 +1308,15 @@ def print_report(result):
             for name, w in result['whatif'].items():
                 print(f"    {name:<52}{w['periods_per_s']:>7.0f} periods/s {w['cpu_us_per_period']:>6.0f} "
                       f"CPU us/period  rounds {w['rounds']}")
+    e = result.get('experiments')
+    if e:
+        import bench_experiments
+        t = e['totals']
+        print(f"\n(8) experiments with their recording{' (short)' if e['short'] else ''}: wall s per phase, "
+              'rtf = simulated / wall (rec = set-up + loop + mcap; tot = everything)')
+        bench_experiments.print_table(e['runs'])
+        print(f"  all: simulated {t['sim_time_s']:.1f} s, with recording {t['wall_recorded_s']:.1f} s "
+              f"(rtf {t['rtf_recorded']}), slowest rtf {t['slowest_rtf_recorded']}")
     p = result.get('profile')
     if p:
         if 'cprofile_inproc' in p:
@@ -1319,6 +1352,11 @@ def main():
     parser.add_argument('--sim-max-catch-up', type=int, default=None,
                         help='what-if for the real-time section: replace lwr_sim\'s catch-up limit '
                              '(sim_node._MAX_CATCH_UP, 1) by this many periods per timer tick')
+    parser.add_argument('--experiments', default='everything',
+                        help="section experiments: names, 'all' (the runner's) or 'everything'")
+    parser.add_argument('--experiments-short', action='store_true', help="the runner's --short runs")
+    parser.add_argument('--animation', action='store_true',
+                        help='section experiments: render animation.gif too (off: not written)')
     parser.add_argument('--role', choices=('pong', 'sim', 'controller', 'paced-ping'),
                         help=argparse.SUPPRESS)
     parser.add_argument('--max-catch-up', type=int, default=None, help=argparse.SUPPRESS)
@@ -1411,6 +1449,15 @@ def main():
                     args.realtime_seconds, max_catch_up=args.sim_max_catch_up)
     if 'floor' in sections:
         result['floor'] = floor(args.realtime_seconds, layouts)
+    if 'experiments' in sections:
+        section('experiments')
+        import bench_experiments
+        names = bench_experiments.names_of(args.experiments.split(','))
+        runs = bench_experiments.run_experiments(names, short=args.experiments_short,
+                                                 animation=args.animation)
+        result['experiments'] = {'short': args.experiments_short, 'animation': args.animation,
+                                 'runs': runs, 'totals': bench_experiments.totals(runs),
+                                 'load_average': load_average()}
     if 'breakdown' in sections:
         section('breakdown')
         result['breakdown'] = breakdown(args.lockstep_seconds)

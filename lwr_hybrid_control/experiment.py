@@ -195,6 +195,13 @@ def shortened(experiment):
     return dataclasses.replace(experiment, duration=6.5)
 
 
+# The recordings tap the nodes' publishers (harness.PublisherTap): the same messages as from the
+# wire, ~30 % less wall time per period than a raw subscription per topic; the controller's
+# topics are then logged at the period of their publication, not 1 ms later after the
+# simulator's next step (the time a subscriber on the wire took them).
+RECORD_FROM = 'publishers'
+
+
 def _topics():
     from geometry_msgs.msg import PoseStamped, WrenchStamped
     from sensor_msgs.msg import JointState
@@ -246,7 +253,7 @@ def run(experiment, context, output_dir=None, progress=True, overrides=None, dat
         trajectory={'segment_duration': SEGMENT_DURATION, 'start_delay': experiment.start_delay,
                     'orientation': [float(v) for v in experiment.orientation],
                     **overrides.get('trajectory', {})},
-        record=_topics(), scene_rate=scene.RECORDING_RATE)
+        record=_topics(), record_from=RECORD_FROM, scene_rate=scene.RECORDING_RATE)
     events = []
     if any(experiment.goal_wrench):
         events.append((START_DELAY, lambda: system.publish_goal_wrench(experiment.goal_wrench)))

@@ -2,14 +2,16 @@
 
 Used by the experiment runner, the closed-loop tests and the benchmarks. It drives the system
 the way a user would — goals and disturbances on topics, the plate through the simulator's
-parameters — and records chosen topics as the serialized bytes that arrived on the wire.
+parameters — and records chosen topics as serialized bytes (CDR, what a subscriber receives):
+from the wire (a raw subscription per topic), or straight from the publishers of its own nodes
+(``record_from='publishers'``, :class:`PublisherTap`: the experiments' recordings).
 """
 import time as wall
 
 import rclpy
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from lwr_hybrid_control import scene, spinning
 from lwr_hybrid_control.controller_node import ControllerNode
@@ -24,20 +26,58 @@ BASE_FRAME = 'lwr_base_link'
 TIME_TOLERANCE = 1e-9       # s
 
 
+RECORD_FROM = ('wire', 'publishers')
+
+
 def _overrides(values):
     return [Parameter(name, value=value) for name, value in values.items()]
+
+
+class PublisherTap:
+    """Records every message a publisher of this process publishes, as the bytes a subscriber
+    would receive (``serialize_message``: the same CDR), with the simulated time of its publication,
+    and counts as one of the publisher's subscribers (so the nodes' optional topics, published
+    only while somebody listens, are published: throttle.Listened asks get_subscription_count).
+
+    The message goes on to DDS only if a real subscriber exists (asked on every publication,
+    ~2 us). Against a raw subscription on the wire it saves, per message, the delivery, the
+    executor's wake-up and take and a Python callback; for a topic nobody else listens to (the
+    inspection topics), the publication too: ~40 % of an experiment's lock-step period
+    (benchmarks/bench_experiments.py, docs/performance.md). Messages published by nodes outside
+    the System are not seen: the wire records those."""
+
+    def __init__(self, publisher, store, clock_ns):
+        self._store, self._clock_ns = store, clock_ns
+        self._publish, self._count = publisher.publish, publisher.get_subscription_count
+        publisher.publish = self.publish                      # instance attributes: this publisher only
+        publisher.get_subscription_count = self.subscription_count
+
+    def subscription_count(self):
+        return self._count() + 1
+
+    def publish(self, msg):
+        data = bytes(msg) if isinstance(msg, (bytes, bytearray, memoryview)) else serialize_message(msg)
+        self._store.append((self._clock_ns(), data))
+        if self._count() > 0:
+            self._publish(msg)
 
 
 class System:
     """Simulator + controller (+ optional trajectory) in one executor, lock-stepped.
 
-    ``record`` maps topic names (as seen from the root namespace) to message classes.
+    ``record`` maps topic names (as seen from the root namespace) to message classes;
+    ``record_from``: 'wire' (a raw subscription per topic: everything that arrives, whoever sent
+    it) or 'publishers' (:class:`PublisherTap` on the publishers of the System's own nodes, the
+    cheap way; a topic none of them publishes is recorded from the wire).
     ``scene_rate`` (Hz): if given, :attr:`scene` collects a :class:`scene.SceneState` (the
     simulator's truth and the controller's consistent goal) every 1/scene_rate of simulated time,
     for the recording's 3D scene and the animation.
     """
 
-    def __init__(self, context, sim=None, controller=None, trajectory=None, record=None, scene_rate=None):
+    def __init__(self, context, sim=None, controller=None, trajectory=None, record=None, scene_rate=None,
+                 record_from='wire'):
+        if record_from not in RECORD_FROM:
+            raise ValueError(f'record_from {record_from!r}: one of {RECORD_FROM}')
         sim_values = {'lockstep': True}
         sim_values.update(sim or {})
         self.sim = SimNode(context=context, parameter_overrides=_overrides(sim_values))
@@ -56,9 +96,17 @@ class System:
         self.disturbance_pub = self.driver.create_publisher(WrenchStamped, 'disturbance', 10)
         self.records = {}
         self._types = {}
+        self.taps = {}
         for topic, msg_type in (record or {}).items():
             self.records[topic] = []
             self._types[topic] = msg_type
+            if record_from == 'publishers':
+                publishers = [publisher for node in self.nodes for publisher in node.publishers
+                              if publisher.topic_name == topic]
+                if publishers:
+                    self.taps[topic] = [PublisherTap(publisher, self.records[topic], self._now_ns)
+                                        for publisher in publishers]
+                    continue
             self.driver.create_subscription(
                 msg_type, topic, self._recorder(topic), 1000, raw=True)
         # rclpy's EventsExecutor: no wait-set rebuild per callback, 2-3x the lock-step rate of
@@ -80,6 +128,9 @@ class System:
         if self.trajectory is not None:
             nodes.append(self.trajectory)
         return nodes
+
+    def _now_ns(self):
+        return int(round(self.sim.physics.time * 1e9))
 
     def _recorder(self, topic):
         store = self.records[topic]
@@ -105,19 +156,25 @@ class System:
         TimeoutError if the simulation has not got there by then. ``progress(t)`` is called
         every 0.1 s of simulated time."""
         pending = sorted(events, key=lambda event: event[0])
+        physics, spin_once = self.sim.physics, self.executor.spin_once
         start = wall.monotonic()
         last_report = -1.0
-        while self.sim_time < sim_time - TIME_TOLERANCE:
-            while pending and pending[0][0] <= self.sim_time + TIME_TOLERANCE:
+        steps = physics.steps
+        # the loop is the per-period path of every experiment (in lock-step ~3 spins per period
+        # with the recording tapped): work only when a period was simulated
+        while physics.time < sim_time - TIME_TOLERANCE:
+            while pending and pending[0][0] <= physics.time + TIME_TOLERANCE:
                 pending.pop(0)[1]()
-            self.executor.spin_once(timeout_sec=0.05)
-            if self._scene_every is not None and self.sim.physics.steps >= self._scene_next:
-                self._sample_scene()
+            spin_once(timeout_sec=0.05)
+            if physics.steps != steps:
+                steps = physics.steps
+                if self._scene_every is not None and steps >= self._scene_next:
+                    self._sample_scene()
+                if progress is not None and physics.time - last_report >= 0.1:
+                    last_report = physics.time
+                    progress(physics.time)
             if wall_timeout is not None and wall.monotonic() - start > wall_timeout:
-                raise TimeoutError(f'simulation stuck at t={self.sim_time:.3f} s (wanted {sim_time} s)')
-            if progress is not None and self.sim_time - last_report >= 0.1:
-                last_report = self.sim_time
-                progress(self.sim_time)
+                raise TimeoutError(f'simulation stuck at t={physics.time:.3f} s (wanted {sim_time} s)')
         for event_time, action in pending:
             if event_time <= sim_time + TIME_TOLERANCE:
                 action()

@@ -122,9 +122,10 @@ def _system(context, sim, controller):
     from lwr_hybrid_control import scene
     from lwr_hybrid_control.harness import System
     system = System(context, sim=sim, controller=controller, record=ex._topics(),
-                    scene_rate=scene.RECORDING_RATE)      # the 3D scene: arm, peg, hole (docs/view.md)
+                    record_from=ex.RECORD_FROM, scene_rate=scene.RECORDING_RATE)      # the 3D scene: arm, peg, hole (docs/view.md)
     probe = Probe(system.sim.physics)
-    system.driver.create_subscription(JointState, 'joint_states', probe, 10)
+    # raw: the probe reads the simulator, not the message (no deserialisation per period)
+    system.driver.create_subscription(JointState, 'joint_states', probe, 10, raw=True)
     return system, probe
 
 

@@ -120,7 +120,7 @@ def run(context, output_dir=None, progress=None):
         sim={'initial_tcp_pose': list(ex.START) + [float(v) for v in rpy], 'surface_enabled': True,
              'surface_friction': 0.0, 'surface_pose': list(PLATE), 'disturbance_point': ex.PUSH_POINT},
         controller={'selection_vector': MOTION, 'stiffness': STIFFNESS, **ex.FORCE_GAINS},
-        record=ex._topics(), scene_rate=RECORDING_RATE)
+        record=ex._topics(), record_from=ex.RECORD_FROM, scene_rate=RECORDING_RATE)
     physics = system.sim.physics
     samples = Samples()
 
@@ -131,7 +131,8 @@ def run(context, output_dir=None, progress=None):
         samples.tcp.append(p)
         samples.tcp_speed.append(float(np.linalg.norm(physics.tcp_velocity()[:3])))
         samples.joint_speed.append(float(np.abs(physics.q_dot).max()))
-    system.driver.create_subscription(JointState, 'joint_states', probe, 10)
+    # raw: the probe reads the simulator, not the message (no deserialisation per period)
+    system.driver.create_subscription(JointState, 'joint_states', probe, 10, raw=True)
 
     orientation = list(ex.ORIENTATION_PRESS)
     controller = system.controller

@@ -40,3 +40,51 @@ def test_run_until_records_the_requested_topics_with_their_sim_times(system):
     times = [t for t, _ in messages]
     assert times == sorted(times) and times[-1] <= system.sim_time + TIME_TOLERANCE
     assert all(len(msg.data) == 7 for _, msg in messages)
+
+
+def test_recording_from_the_publishers_holds_what_the_wire_delivers(ros_context):
+    """record_from='publishers' (harness.PublisherTap, the experiments' recordings): every message
+    a subscriber on the wire receives, the same values in the same order, and the inspection
+    topics nobody else listens to are published (the tap counts as their subscriber). The
+    simulator's topics carry the same times; the controller's are logged at the period of their
+    publication (the wire took them 1 ms later, after the simulator's next step)."""
+    from geometry_msgs.msg import PoseStamped, WrenchStamped
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    topics = {'/joint_states': JointState, '/motor_torques': Float64MultiArray,
+              '/controller/filtered_pose': PoseStamped, '/controller/measured_wrench': WrenchStamped,
+              '/lwr_sim/tcp_pose': PoseStamped}
+    system = System(ros_context, record=topics, record_from='publishers')
+    try:
+        assert set(system.taps) == set(topics)
+        wire = {topic: [] for topic in topics}
+        for topic, kind in topics.items():
+            system.driver.create_subscription(
+                kind, topic, lambda data, store=wire[topic]: store.append((system.sim_time_ns, data)),
+                1000, raw=True)
+        system.run_until(0.3, wall_timeout=WALL_TIMEOUT)
+        for topic, kind in topics.items():
+            tapped, received = system.records[topic], wire[topic]
+            # one per 1 ms period; the simulator's tcp_pose from its first listener check after
+            # 0.1 s (throttle.Listened: asked every 100 periods, first before the recording existed)
+            assert len(received) >= 190, topic
+            # the wire's first message: published once its subscription matched; its last: taken
+            # on the next spin (the loop stopped before), the tap has it already
+            first = next(i for i, (_, data) in enumerate(tapped) if data == bytes(received[0][1])
+                         or deserialize_message(data, kind) == deserialize_message(bytes(received[0][1]), kind))
+            tapped = tapped[first:first + len(received)]
+            assert len(tapped) == len(received), topic
+            assert [deserialize_message(d, kind) for _, d in tapped] == \
+                [deserialize_message(bytes(d), kind) for _, d in received], topic
+            lag = {t_wire - t_tap for (t_tap, _), (t_wire, _) in zip(tapped, received)}
+            if topic.startswith(('/controller', '/motor')):
+                assert lag <= {0, 1_000_000}, (topic, lag)
+            else:
+                assert lag == {0}, (topic, lag)
+    finally:
+        system.close()
+
+
+def test_record_from_refuses_an_unknown_source(ros_context):
+    with pytest.raises(ValueError, match='record_from'):
+        System(ros_context, record_from='bag')
