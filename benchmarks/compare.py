@@ -141,6 +141,9 @@ def run_one(section, tree, args, log):
             os.unlink(output)
     if done.returncode != 0 and 'error' not in result:
         result['error'] = f'exit code {done.returncode} (log: {log})'
+    imported = _get(result, 'machine', 'modules', 'lwr_hybrid_control') or _get(result, 'modules', 'lwr_hybrid_control')
+    if imported and not os.path.realpath(imported).startswith(os.path.realpath(tree) + os.sep):
+        result['error'] = f'measured {imported}, not the tree {tree}'
     result['_run'] = {'load_average_before': load, 'wall_s': round(wall, 1), 'exit_code': done.returncode}
     return result
 

@@ -42,7 +42,7 @@ class PublisherTap:
     The message goes on to DDS only if a real subscriber exists (asked on every publication,
     ~2 us). Against a raw subscription on the wire it saves, per message, the delivery, the
     executor's wake-up and take and a Python callback; for a topic nobody else listens to (the
-    inspection topics), the publication too: ~40 % of an experiment's lock-step period
+    inspection topics), the publication too: ~30 % of an experiment's lock-step period
     (benchmarks/bench_experiments.py, docs/performance.md). Messages published by nodes outside
     the System are not seen: the wire records those."""
 
