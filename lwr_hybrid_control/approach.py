@@ -31,6 +31,7 @@ class ApproachBound:
 
     def __init__(self, max_speed, contact_force):
         self.approaching = np.zeros(3, dtype=bool)
+        self.active = False                              # approaching.any(), kept with it
         self.set_limits(max_speed, contact_force)
         self.first_contact_time = [None, None, None]     # s, per axis of Σ_c, of the last approach
 
@@ -42,15 +43,13 @@ class ApproachBound:
         self.contact_force = float(contact_force)
         if not self.enabled:
             self.approaching = np.zeros(3, dtype=bool)
+            self.active = False
 
     def start(self, mask):
         """A new approach on the translational force axes of ``mask`` (6 booleans)."""
         self.approaching = np.array(mask[:3], dtype=bool) & self.enabled
+        self.active = bool(self.approaching.any())
         self.first_contact_time = [None, None, None]
-
-    @property
-    def active(self):
-        return bool(self.approaching.any())
 
     def bounded_desired(self, measured, desired, goal, velocity, time):
         """F_d to give the force law so that it sees Δf' (module docstring) along the approaching
@@ -69,6 +68,7 @@ class ApproachBound:
             f = float(measured[i])
             if (f if target > 0.0 else -f) >= threshold:
                 approaching[i] = False            # touched: the force law as printed from here
+                self.active = bool(approaching.any())
                 self.first_contact_time[i] = time
                 continue
             error = f - float(desired[i])         # Δf, Eq. 7

@@ -34,7 +34,7 @@ from std_msgs.msg import Float64MultiArray
 from lwr_hybrid_control import resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
 from lwr_hybrid_control.throttle import Episode, Listened, ThrottledLog
-from lwr_hybrid_control.messages import fill_pose, fill_wrench, pose_values, wrench_values
+from lwr_hybrid_control.messages import pose_values, wrench_values
 from lwr_hybrid_control.hybrid_controller import (IMPEDANCE_RAMP_TIME_MAX, MAX_TORQUE_STEP_MAX, ControllerConfig,
                                                   HybridController)
 from lwr_hybrid_control.joint_elasticity import joint_stiffness_problem
@@ -216,6 +216,25 @@ def _reach(robot):
     return float(sum(np.linalg.norm(offset) for offset in offsets))
 
 
+def _fill_pose_arrays(msg, pose):
+    """messages.fill_pose of one of the core's (position, quaternion) outputs, its floats taken by
+    tolist (the same values; a third of the generic conversion's cost, 3 poses per period)."""
+    position, quaternion = pose
+    target = msg.pose
+    p, o = target.position, target.orientation
+    p.x, p.y, p.z = np.asarray(position, dtype=float).tolist()
+    o.x, o.y, o.z, o.w = np.asarray(quaternion, dtype=float).tolist()
+    return msg
+
+
+def _fill_wrench_array(msg, wrench):
+    """messages.fill_wrench of one of the core's wrenches (6 values), by tolist."""
+    target = msg.wrench
+    f, m = target.force, target.torque
+    f.x, f.y, f.z, m.x, m.y, m.z = np.asarray(wrench, dtype=float).tolist()
+    return msg
+
+
 def _beyond_ft_range(wrench):
     """Why ``wrench`` (6 finite values) is beyond FT_RANGE, or ''."""
     fx, fy, fz, mx, my, mz = wrench
@@ -268,6 +287,7 @@ class ControllerNode(Node):
         self._gravity_data = pin.Data(self._robot.model)
         self._check_bounds({name: self._value(name) for name in _PARAMETERS})
         self._joint_index = None  # message order -> model order, resolved from the first message
+        self._joints_in_order = False   # ... and it is the identity
         self._joint_names = None  # ... and the message names it was resolved from
         self._state_time = None   # s, time of the latest accepted joint state (its stamp)
         self._reach_warned_at = None   # s (control time) of the last 'out of reach' warning
@@ -300,11 +320,12 @@ class ControllerNode(Node):
         self._inspection = [
             (Listened(publisher), publisher, msg, fill, attribute)
             for publisher, msg, fill, attribute in (
-                (self._filtered_pose_pub, self._pose_msgs['filtered'], fill_pose, 'filtered_goal'),
-                (self._setpoint_pub, self._pose_msgs['setpoint'], fill_pose, 'setpoint'),
-                (self._tcp_pub, self._pose_msgs['tcp'], fill_pose, 'tcp_pose'),
-                (self._filtered_wrench_pub, self._wrench_msgs['filtered'], fill_wrench, 'filtered_wrench'),
-                (self._measured_pub, self._wrench_msgs['measured'], fill_wrench, 'measured_wrench_compliant'))]
+                (self._filtered_pose_pub, self._pose_msgs['filtered'], _fill_pose_arrays, 'filtered_goal'),
+                (self._setpoint_pub, self._pose_msgs['setpoint'], _fill_pose_arrays, 'setpoint'),
+                (self._tcp_pub, self._pose_msgs['tcp'], _fill_pose_arrays, 'tcp_pose'),
+                (self._filtered_wrench_pub, self._wrench_msgs['filtered'], _fill_wrench_array, 'filtered_wrench'),
+                (self._measured_pub, self._wrench_msgs['measured'], _fill_wrench_array,
+                 'measured_wrench_compliant'))]
         self.get_logger().info(
             f'controller ready: '
             + (f'task_twists={list(config.task_twists)}, ' if config.task_twists
@@ -514,8 +535,12 @@ class ControllerNode(Node):
                                   f'{self._robot.joint_names}', key='joint_states names', period=2.0)
                 return
             self._joint_index, self._joint_names = index, list(names)
-        theta = np.asarray(msg.position, dtype=float)[self._joint_index]
-        theta_dot = np.asarray(msg.velocity, dtype=float)[self._joint_index]
+            self._joints_in_order = bool(np.array_equal(index, np.arange(7)))
+        if self._joints_in_order:             # the model's order: a copy, no reordering
+            theta, theta_dot = np.array(msg.position, dtype=float), np.array(msg.velocity, dtype=float)
+        else:
+            theta = np.asarray(msg.position, dtype=float)[self._joint_index]
+            theta_dot = np.asarray(msg.velocity, dtype=float)[self._joint_index]
         # one comparison per array on the hot path (NaN fails it too); the reason when it fails
         if not ((np.abs(theta) <= JOINT_POSITION_RANGE).all() and (np.abs(theta_dot) <= JOINT_SPEED_RANGE).all()):
             if not (np.isfinite(theta).all() and np.isfinite(theta_dot).all()):
@@ -573,8 +598,7 @@ class ControllerNode(Node):
         for listened, publisher, msg, fill, attribute in self._inspection:
             if listened():
                 msg.header.stamp = stamp
-                publisher.publish(fill(msg, *getattr(core, attribute)) if fill is fill_pose
-                                  else fill(msg, getattr(core, attribute)))
+                publisher.publish(fill(msg, getattr(core, attribute)))
 
 
 def main(args=None):

@@ -80,6 +80,8 @@ class ForceController:
         self.p_term = np.zeros(6)
         self.wrench_error = np.zeros(6)
         self._mask_key = None
+        self._mask_float = None
+        self._decay_key = None
         self._some_axis_free = True
         self._frozen = False
         self._rebase_target = None
@@ -122,28 +124,30 @@ class ForceController:
         integral = self.integral
         delta_f = np.subtract(measured, desired)                     # Eq. 7
         self.wrench_error = delta_f
+        key = mask.tobytes()
+        if key != self._mask_key:
+            self._mask_float = mask.astype(float)                   # what ``* mask`` multiplies by
+            self._decay_key = None
 
         if freeze:
             delta_used = np.zeros(6)
             self._p_filter.reset()                                  # P term zero, restarts at once
+            p_term = np.zeros(6)
         else:
-            delta_used = delta_f * mask
+            delta_used = delta_f * self._mask_float
             if self.anti_windup:                                    # Sec. IV-B, as printed:
                 # Δf^Int > val_max ∧ Δf > 0, or Δf^Int < −val_max ∧ Δf < 0  <=>  |Δf^Int| > val_max
                 # and Δf^Int Δf > 0 (val_max >= 0); Δf ← 0 there
                 beyond = np.abs(integral) > self.integral_limit
                 if beyond.any():
                     delta_used[beyond & (integral * delta_f > 0.0)] = 0.0
-        if freeze:
-            p_term = np.zeros(6)
-        else:                                                       # K_p LP(Δf), masked
-            filtered = self._p_filter.update(delta_used, dt)
+            filtered = self._p_filter.update(delta_used, dt)        # K_p LP(Δf), masked
             if p_unfiltered is not None:
                 np.copyto(filtered, delta_used, where=p_unfiltered)
-            p_term = self.kp * filtered * mask
+            p_term = self.kp * filtered
+            p_term *= self._mask_float
 
         # bumpless re-initialisation of the integral where the structure changed
-        key = mask.tobytes()
         if self._rebase_target is not None:                         # frame or K_p change
             np.subtract(self._rebase_target, p_term, out=integral)
             self._rebase_target = None
@@ -162,8 +166,12 @@ class ForceController:
 
         integral += self.ki * (delta_used * dt)                     # Δf^Int = K_i ∫ Δf dt
         if self._some_axis_free:                                    # leaving axes fade out
-            decay = math.exp(-dt / self.fade_time) if self.fade_time > 0.0 else 0.0
-            integral *= np.where(mask, 1.0, decay)
+            decay_key = (dt, self.fade_time)
+            if decay_key != self._decay_key:                        # constant at a steady rate
+                decay = math.exp(-dt / self.fade_time) if self.fade_time > 0.0 else 0.0
+                self._decay = np.where(mask, 1.0, decay)
+                self._decay_key = decay_key
+            integral *= self._decay
 
         self.p_term = p_term
         self.output = p_term + integral                             # bracket of Eq. 9

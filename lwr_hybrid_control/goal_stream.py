@@ -32,6 +32,7 @@ import pinocchio as pin
 INTERVAL_SMOOTHING = 0.2
 #: Shortest interval T taken (s): goals faster than this come from the same period.
 MIN_INTERVAL = 1e-4
+_ZERO3 = np.zeros(3)           # read only
 
 
 def _hermite(x0, v0, x1, v1, T, s):
@@ -40,9 +41,15 @@ def _hermite(x0, v0, x1, v1, T, s):
     s2, s3 = s * s, s * s * s
     h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
     d00, d10, d01, d11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s
-    position = h00 * x0 + h10 * T * v0 + h01 * x1 + h11 * T * v1
-    velocity = (d00 * x0 + d01 * x1) / T + d10 * v0 + d11 * v1
-    return position, velocity
+    # per component on plain floats: the same operations in the same order as the vector
+    # expressions h00 x0 + (h10 T) v0 + h01 x1 + (h11 T) v1 and (d00 x0 + d01 x1) / T + d10 v0 +
+    # d11 v1 (bit for bit), at a fifth of numpy's cost for 3-vectors (the 1 kHz path while streaming)
+    a, b = h10 * T, h11 * T
+    position, velocity = [], []
+    for x0_i, v0_i, x1_i, v1_i in zip(x0.tolist(), v0.tolist(), x1.tolist(), v1.tolist()):
+        position.append(h00 * x0_i + a * v0_i + h01 * x1_i + b * v1_i)
+        velocity.append((d00 * x0_i + d01 * x1_i) / T + d10 * v0_i + d11 * v1_i)
+    return np.array(position), np.array(velocity)
 
 
 class GoalStream:
@@ -89,7 +96,7 @@ class GoalStream:
             T = interval if self._interval is None else (
                 self._interval + INTERVAL_SMOOTHING * (interval - self._interval))
             step = position - last_position
-            turn = pin.log3(rotation @ last_rotation.T)
+            turn = pin.log3(rotation.dot(last_rotation.T))
             v_goal, w_goal = step / interval, turn / interval    # sampled when sent
             if (math.sqrt(float(v_goal @ v_goal)) > self._v_max
                     or math.sqrt(float(w_goal @ w_goal)) > self._w_max):
@@ -101,7 +108,7 @@ class GoalStream:
         self.evaluate(time)                       # the target's state now: the segment's start
         self._interval = T
         mid_position = last_position + 0.5 * step
-        mid_rotation = pin.exp3(0.5 * turn) @ last_rotation
+        mid_rotation = pin.exp3(0.5 * turn).dot(last_rotation)
         self._start_segment(time, max(1.5 * T - 0.5 * interval, 0.25 * T), mid_position, v_goal, mid_rotation, w_goal)
         self._goal = (position.copy(), rotation.copy())
         self._goal_time = time
@@ -110,7 +117,7 @@ class GoalStream:
     def _start_segment(self, time, T, position, velocity, rotation, angular_velocity, final=False):
         """A Hermite segment from the target's state now to the given one over T; ``final``: to
         rest at the last goal of a stream that ended."""
-        turn = pin.log3(rotation @ self.rotation.T)        # end rotation relative to the start
+        turn = pin.log3(rotation.dot(self.rotation.T))     # end rotation relative to the start
         rotating = bool(np.any(turn) or np.any(self.angular_velocity) or np.any(angular_velocity))
         self._segment = (time, T, self.position.copy(), self.velocity.copy(), position, velocity.copy(),
                          self.rotation.copy(), self.angular_velocity.copy(), turn, angular_velocity.copy(),
@@ -130,8 +137,8 @@ class GoalStream:
         if s <= 1.0:
             self.position, self.velocity = _hermite(p0, v0, p1, v1, T, s)
             if rotating:
-                r, self.angular_velocity = _hermite(np.zeros(3), w0, r1, w1, T, s)
-                self.rotation = pin.exp3(r) @ R0
+                r, self.angular_velocity = _hermite(_ZERO3, w0, r1, w1, T, s)
+                self.rotation = pin.exp3(r).dot(R0)
             return
         # past the segment (the next goal is late): on at the end velocity for up to one interval
         # (arrival jitter up to ±50 %), which passes the last goal g_k = p1 + v1 T / 2 by at most
@@ -141,14 +148,14 @@ class GoalStream:
             self.position = p1 + v1 * extra
             self.velocity = v1
             if rotating:
-                self.rotation = pin.exp3(r1 + w1 * extra) @ R0
+                self.rotation = pin.exp3(r1 + w1 * extra).dot(R0)
                 self.angular_velocity = w1
             return
         goal_position, goal_rotation = self._goal
         if not final and (np.any(v1) or np.any(w1)):
             self.position = p1 + v1 * T
             if rotating:
-                self.rotation = pin.exp3(r1 + w1 * T) @ R0
+                self.rotation = pin.exp3(r1 + w1 * T).dot(R0)
             self._start_segment(t0 + 2.0 * T, T, goal_position, np.zeros(3), goal_rotation, np.zeros(3),
                                 final=True)
             self.evaluate(time)

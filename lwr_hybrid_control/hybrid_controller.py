@@ -354,10 +354,11 @@ def _quaternion(R):
     """[x, y, z, w] with w >= 0 of a rotation matrix (no validation: hot-path outputs)."""
     # a column-major copy: pinocchio 4.1's Quaternion(R) leaks 25-80 bytes per call on a C-ordered
     # array (14 MB/min at 3 calls per 1 kHz period, benchmarks/soak.py)
-    q = pin.Quaternion(np.asfortranarray(R)).coeffs()
-    q = np.array(q)
-    q /= math.sqrt(float(q @ q))
-    return -q if q[3] < 0.0 else q
+    x, y, z, w = pin.Quaternion(np.asfortranarray(R)).coeffs().tolist()
+    norm = math.sqrt(x * x + y * y + z * z + w * w)   # plain floats: a third of numpy's cost
+    if w < 0.0:
+        norm = -norm
+    return np.array((x / norm, y / norm, z / norm, w / norm))
 
 
 class HybridController:
@@ -410,6 +411,7 @@ class HybridController:
         # low-passes of the measured wrench and of theta_dot (measurement_filter; cutoffs: _commit)
         self._wrench_filter = LowPass(6, 0.0)
         self._velocity_filter = LowPass(robot.n, 0.0)
+        self._tool_weight = robot.tool_mass * robot.gravity_vector      # base axes, N (constant)
         self._commit(self._check(config if config is not None else ControllerConfig()),
                      changed=set(FIELD_NAMES))
         # outputs (valid after the first step)
@@ -545,6 +547,7 @@ class HybridController:
         self._velocity_filter.set_cutoff(config.velocity_filter_cutoff)
         self._wrench_rate = config.max_wrench_rate
         self._torque_step = config.max_torque_step
+        self._tool_weight_compensation = config.tool_weight_compensation
         if self._approach is None:
             self._approach = ApproachBound(config.max_approach_speed, config.approach_contact_force)
         else:
@@ -896,7 +899,7 @@ class HybridController:
             stream.evaluate(self._last_time)
             last_p, last_R = stream.last_goal
             goal_p = stream.position + (self.filtered_goal_position - last_p)
-            goal_R = self.filtered_goal_rotation @ last_R.T @ stream.rotation
+            goal_R = self.filtered_goal_rotation.dot(last_R.T).dot(stream.rotation)
         else:
             goal_p, goal_R = self.filtered_goal_position, self.filtered_goal_rotation
         goal_p = self._workspace.limit_goal(goal_p, goal_R)       # beyond reach: the nearest within
@@ -919,7 +922,7 @@ class HybridController:
             if dt > 0.0:
                 release_twist[:3], release_twist[3:] = shift / dt, turn / dt
         delta = goal_p - old_p
-        distance = math.sqrt(float(delta @ delta))
+        distance = math.sqrt(delta.dot(delta))
         reach = self._limited_speed(stream.moving, last_twist[:3], self._v_max, self._a_max, distance, dt) * dt
         if distance > reach:
             position = old_p + delta * (reach / distance)
@@ -927,8 +930,8 @@ class HybridController:
         else:
             position = goal_p.copy()
             at_goal = True
-        e = pin.log3(goal_R @ old_R.T)
-        angle = math.sqrt(float(e @ e))
+        e = pin.log3(goal_R.dot(old_R.T))
+        angle = math.sqrt(e.dot(e))
         reach_r = self._limited_speed(stream.moving, last_twist[3:], self._w_max, self._alpha_max, angle, dt) * dt
         if self._coordinates is not None and (distance > reach or angle > reach_r):
             # a general task model may couple translation and rotation (a screw): both move by the
@@ -937,11 +940,11 @@ class HybridController:
             fraction = min(reach / distance if distance > reach else 1.0, reach_r / angle if angle > reach_r else 1.0)
             position = old_p + delta * fraction
             e = e * fraction
-            rotation = pin.exp3(e) @ old_R
+            rotation = pin.exp3(e).dot(old_R)
             at_goal = False
         elif angle > reach_r:
             e = e * (reach_r / angle)
-            rotation = pin.exp3(e) @ old_R
+            rotation = pin.exp3(e).dot(old_R)
             at_goal = False
         else:
             rotation = goal_R.copy()
@@ -951,7 +954,7 @@ class HybridController:
         if self._leash.holding:
             at_goal = False
             if leashed_R is not rotation:
-                e = pin.log3(leashed_R @ old_R.T)
+                e = pin.log3(leashed_R.dot(old_R.T))
             position, rotation = leashed_p, leashed_R
         limited = self._workspace.limit_setpoint(position, rotation, old_p, old_R)
         if limited is not position:                  # the wrist point swung outward on a turn
@@ -992,7 +995,7 @@ class HybridController:
         itself (:class:`GoalStream`): there the speed limit alone."""
         if streaming:
             return speed_max
-        last = math.sqrt(float(last_twist @ last_twist))
+        last = math.sqrt(last_twist.dot(last_twist))
         return min(speed_max, last + acceleration_max * dt, math.sqrt(2.0 * acceleration_max * distance))
 
     def _start_twist_blend(self, duration):
@@ -1022,7 +1025,7 @@ class HybridController:
                 T = remaining
             # a release's shaping is no motion of the task (ReleaseRamp): not fed to the damper
             v += (dt / (T + dt)) * (self.setpoint_twist - self._release_twist - v)
-        self._twist_active = self._setpoint_moved or float(v @ v) > 1e-24
+        self._twist_active = self._setpoint_moved or v.dot(v) > 1e-24
         return v
 
     def _advance_desired_wrench(self, dt):
@@ -1033,7 +1036,7 @@ class HybridController:
         moving = False
         for part in (slice(0, 3), slice(3, 6)):
             d = delta[part]
-            size = math.sqrt(float(d @ d))
+            size = math.sqrt(d.dot(d))
             if size <= reach:
                 w[part] = self.filtered_wrench[part]
             else:
@@ -1047,13 +1050,13 @@ class HybridController:
         robot = self.robot
         W = self._measured_sensor.reshape(2, 3).T                      # columns f, m; sensor axes
         R_s = robot.R_sensor
-        if self.config.tool_weight_compensation:                      # a hanging tool reads its weight
-            f_weight = R_s.T @ (robot.tool_mass * robot.gravity_vector)
+        if self._tool_weight_compensation:                            # a hanging tool reads its weight
+            f_weight = R_s.T.dot(self._tool_weight)
             W = W - np.column_stack((f_weight, _cross(robot.tool_com, f_weight)))
-        F = R_s @ W                                                    # base axes, about p_sensor
+        F = R_s.dot(W)                                                 # base axes, about p_sensor
         F[:, 1] += _cross(robot.p_sensor - self._o_c, F[:, 0])        # moment about o_c
         if not self._compliant_is_base:
-            F = self._R_c.T @ F
+            F = self._R_c.T.dot(F)
         return F.T.ravel()
 
     def _measured_at_tcp(self, task_filter):
@@ -1088,7 +1091,7 @@ class HybridController:
         theta_dot = np.asarray(theta_dot, dtype=float)
         if theta.shape != (robot.n,) or theta_dot.shape != (robot.n,):
             return self._fallback(f'theta/theta_dot must have {robot.n} values')
-        if not (math.isfinite(float(theta @ theta) + float(theta_dot @ theta_dot)) and math.isfinite(time)):
+        if not (math.isfinite(theta.dot(theta) + theta_dot.dot(theta_dot)) and math.isfinite(time)):
             return self._fallback('non-finite (or beyond ~1e154) theta, theta_dot or time')
         dt = 0.0 if self._last_time is None else time - self._last_time
         dt = 0.0 if dt < 0.0 else (MAX_STEP_DT if dt > MAX_STEP_DT else dt)
@@ -1141,17 +1144,17 @@ class HybridController:
         desired, measured, coordinates = self.desired_wrench, self.measured_wrench_compliant, self._coordinates
         p_unfiltered = None
         if coordinates is not None:                   # a general task model: the coordinates of a
-            measured, desired = coordinates[1] @ measured, coordinates[1] @ desired
+            measured, desired = coordinates[1].dot(measured), coordinates[1].dot(desired)
         if self._approach.active:                     # no contact yet: the TCP speed is bounded
             if coordinates is None:
-                v_c = J[:3] @ theta_dot
+                v_c = J[:3].dot(theta_dot)
                 if not self._compliant_is_base:
-                    v_c = self._R_c.T @ v_c
+                    v_c = self._R_c.T.dot(v_c)
                 goal = self.filtered_wrench
             else:                                     # the rates the coordinates' power pairs with
-                twist = (self._R_c.T @ (J @ theta_dot).reshape(2, 3).T).T.ravel()
-                v_c = (coordinates[0].T @ twist)[:3]
-                goal = coordinates[1] @ self.filtered_wrench
+                twist = self._R_c.T.dot(J.dot(theta_dot).reshape(2, 3).T).T.ravel()
+                v_c = coordinates[0].T.dot(twist)[:3]
+                goal = coordinates[1].dot(self.filtered_wrench)
             desired = self._approach.bounded_desired(measured, desired, goal, v_c, time)
             # the speed bound is a velocity loop through the P path (gain K_p |Δf| / v_max, 500
             # N s/m for 20 N at 0.02 m/s): the P path's low-pass would make it ring; no contact yet
@@ -1159,14 +1162,14 @@ class HybridController:
             p_unfiltered[:3] = self._approach.approaching
         w_c = self.force.step(measured, desired, self._mask, dt, freeze=stale, p_unfiltered=p_unfiltered)
         if coordinates is not None:
-            w_c = coordinates[0] @ w_c
+            w_c = coordinates[0].dot(w_c)
         if self._compliant_is_base:
             w_tcp = w_c.copy()
         else:
-            w_tcp = (self._R_c @ w_c.reshape(2, 3).T).T.ravel()
+            w_tcp = self._R_c.dot(w_c.reshape(2, 3).T).T.ravel()
         if self._force_about_origin:
             w_tcp[3:] += _cross(self._o_c - p, w_tcp[:3])             # moment moved o_c -> TCP
-        tau_fc = J.T @ w_tcp                                            # Eq. 9
+        tau_fc = J.T.dot(w_tcp)                                         # Eq. 9
 
         # (3) impedance, Eq. 5-6, D_x from ζ and Λ(q̄) every period, nullspace posture task
         M_inv = robot.M_inv
@@ -1182,7 +1185,7 @@ class HybridController:
         tau_ff = (feed.torque(x_dot_d, dt, J, M_inv, Lambda,
                               None if release is None else (release.leaving_t, release.leaving_r))
                   if feed.enabled else None)
-        tau_ic = impedance_torque(J, x_tilde, J @ theta_dot, impedance.stiffness, D_x, g, x_dot_d)   # Eq. 5
+        tau_ic = impedance_torque(J, x_tilde, J.dot(theta_dot), impedance.stiffness, D_x, g, x_dot_d)   # Eq. 5
         if tau_ff is not None:
             tau_ic += tau_ff
         if self._nullspace_active:
@@ -1193,7 +1196,7 @@ class HybridController:
 
         # (5) Eq. 10, at most max_torque_step from the last period's torque, clipped, finite
         tau = tau_ic + tau_fc
-        if not math.isfinite(float(tau @ tau)):
+        if not math.isfinite(tau.dot(tau)):
             return self._fallback('non-finite torque')
         last, bound = self._last_tau, self._torque_step
         if bound > 0.0 and last is not None:

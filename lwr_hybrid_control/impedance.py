@@ -32,7 +32,7 @@ def pose_error(p, R, p_d, R_d):
     """
     x_tilde = np.empty(6)
     np.subtract(p, p_d, out=x_tilde[:3])
-    x_tilde[3:] = pin.log3(R @ R_d.T)
+    x_tilde[3:] = pin.log3(R.dot(R_d.T))             # ndarray.dot: the @ gufunc's BLAS call, cheaper
     return x_tilde
 
 
@@ -50,11 +50,12 @@ def cartesian_inertia(J, M_inv, eigenvalue_floor=LAMBDA_INV_EIGENVALUE_FLOOR):
     ``eigenvalue_floor`` are raised to it (a damped inverse): away from singularities the result
     is exact, near them Λ stays bounded instead of diverging.
     """
-    Lambda_inv = J @ M_inv @ J.T
+    Lambda_inv = J.dot(M_inv).dot(J.T)      # ndarray.dot: the same BLAS products as @, less overhead
     mu, V = _eigh(Lambda_inv)
     np.maximum(mu, eigenvalue_floor, out=mu)
-    A = (V / np.sqrt(mu)) @ V.T
-    return A @ A, A
+    np.sqrt(mu, out=mu)
+    A = (V / mu).dot(V.T)
+    return A.dot(A), A
 
 
 def damping_design(Lambda, stiffness, damping_ratio, Lambda_sqrt=None):
@@ -82,7 +83,7 @@ def factorized_damping(Lambda_sqrt, damping_factor):
     factor S = D_ζ K₁ (6x6, or its diagonal (6,)): K₁ D_ζ A = (A S)ᵀ (A, K₁, D_ζ symmetric).
     A diagonal S scales column j of A by Sⱼ."""
     S = damping_factor
-    A_S = Lambda_sqrt * S if S.ndim == 1 else Lambda_sqrt @ S
+    A_S = Lambda_sqrt * S if S.ndim == 1 else Lambda_sqrt.dot(S)
     return A_S + A_S.T
 
 
@@ -99,9 +100,10 @@ def impedance_torque(J, x_tilde, x_dot, K_x, D_x, g, x_dot_desired=None):
     space, as in [17]. ``K_x``/``D_x`` are 6x6 matrices or, for ``K_x``, its diagonal (6,).
     """
     K_x = np.asarray(K_x)
-    spring = K_x * x_tilde if K_x.ndim == 1 else K_x @ x_tilde
+    spring = K_x * x_tilde if K_x.ndim == 1 else K_x.dot(x_tilde)
     velocity = x_dot if x_dot_desired is None else x_dot - x_dot_desired
-    return g - J.T @ (spring + D_x @ velocity)
+    spring += D_x.dot(velocity)
+    return g - J.T.dot(spring)
 
 
 def joint_limit_torque(q, lower, upper, gain):
@@ -125,10 +127,11 @@ def nullspace_torque(J, M, Lambda, q, q_nullspace, dq, k_ns, d_ns, M_inv=None, t
     ``tau_extra`` (n,) is a further joint torque of the nullspace task projected with the same
     projector (the joint-limit repulsion of :func:`joint_limit_torque`).
     """
-    tau_0 = -k_ns * (q - q_nullspace) - d_ns * dq
+    tau_0 = -k_ns * (q - q_nullspace)
+    tau_0 -= d_ns * dq
     if tau_extra is not None:
         tau_0 += tau_extra
     if M_inv is None:
         M_inv = np.linalg.inv(M)
     # Jᵀ J̄ᵀ τ₀ = Jᵀ Λ J M⁻¹ τ₀, evaluated right to left (matrix-vector products only)
-    return tau_0 - J.T @ (Lambda @ (J @ (M_inv @ tau_0)))
+    return tau_0 - J.T.dot(Lambda.dot(J.dot(M_inv.dot(tau_0))))

@@ -163,13 +163,16 @@ class RobotModel:
         model, data, K_inv = self.model, self.data, self.K_inv
         tol_sq = tol * tol
         step_sq = np.inf
+        q_next, step = np.empty(self.n), np.empty(self.n)
+        gravity = pin.computeGeneralizedGravity
         for iteration in range(max_iter):
-            q_next = theta - K_inv * pin.computeGeneralizedGravity(model, data, q)
-            step = q_next - q
-            step_sq = float(step @ step)
+            np.multiply(K_inv, gravity(model, data, q), out=q_next)
+            np.subtract(theta, q_next, out=q_next)            # T(q) = θ − K⁻¹ g(q)
+            np.subtract(q_next, q, out=step)
+            step_sq = step.dot(step)
             if step_sq < tol_sq or iteration == max_iter - 1:
                 break                       # q is the iterate whose g is in data.g
-            q = q_next
+            q, q_next = q_next, q
         self.q_bar_residual = math.sqrt(step_sq)
         return q
 
@@ -201,12 +204,12 @@ class RobotModel:
     @property
     def R_sensor(self):
         """Rotation of the sensor frame at the last :meth:`update` (read-only use)."""
-        return self.R if self._sensor_aligned else self.R @ self._R_tcp_sensor
+        return self.R if self._sensor_aligned else self.R.dot(self._R_tcp_sensor)
 
     @property
     def p_sensor(self):
         """Position of the sensor frame's origin at the last :meth:`update`."""
-        return self.p + self.R @ self._p_tcp_sensor
+        return self.p + self.R.dot(self._p_tcp_sensor)
 
     def forward_kinematics(self, q, frame=None):
         """(position, rotation) of ``frame`` (default the TCP) at q, without touching the cache."""

@@ -89,20 +89,23 @@ class SetpointFeed:
         rate[:self._first] = 0.0
         if released is not None:                # the release's own motion: not fed forward
             P_t, P_r = released
-            rate[:3] -= P_t @ rate[:3]
-            rate[3:] -= P_r @ rate[3:]
+            rate[:3] -= P_t.dot(rate[:3])
+            rate[3:] -= P_r.dot(rate[3:])
         if not (self._accelerating or rate.any()):
             return None
-        for part, bound in ((slice(0, 3), self._a_max), (slice(3, 6), self._alpha_max)):
-            size = math.sqrt(float(rate[part] @ rate[part]))
-            if size > bound:
-                rate[part] *= bound / size
+        r0, r1, r2, r3, r4, r5 = rate.tolist()          # the norms on plain floats (hot path)
+        size = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        if size > self._a_max:
+            rate[:3] *= self._a_max / size
+        size = math.sqrt(r3 * r3 + r4 * r4 + r5 * r5)
+        if size > self._alpha_max:
+            rate[3:] *= self._alpha_max / size
         a = self.acceleration                    # ẍ_d low-passed: the feed-forward's jerk is bounded
         a += (dt / (self.time_constant + dt)) * (rate - a)
-        self._accelerating = float(a @ a) > 1e-24
+        self._accelerating = a.dot(a) > 1e-24
         if not self._accelerating:
             a[:] = 0.0
             return None
-        tau = J.T @ (Lambda @ a)                # M q̈_d, q̈_d = J̄ ẍ_d = M⁻¹ Jᵀ Λ ẍ_d
-        tau += self.motor_inertia * (M_inv @ tau)  # + B q̈_d
+        tau = J.T.dot(Lambda.dot(a))             # M q̈_d, q̈_d = J̄ ẍ_d = M⁻¹ Jᵀ Λ ẍ_d
+        tau += self.motor_inertia * M_inv.dot(tau)  # + B q̈_d
         return tau

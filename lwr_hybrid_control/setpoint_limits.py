@@ -101,15 +101,15 @@ class SetpointLeash:
             if mask is not None:
                 lead = [lead[0] * mask[0], lead[1] * mask[1], lead[2] * mask[2]]
             return lead, math.sqrt(lead[0] * lead[0] + lead[1] * lead[1] + lead[2] * lead[2])
-        lead = R_c.T @ (position - tcp_position)
+        lead = R_c.T.dot(position - tcp_position)
         if self._translation_mask is not None:
             lead *= self._translation_mask
-        return lead, math.sqrt(float(lead @ lead))
+        return lead, math.sqrt(lead.dot(lead))
 
     def _turn(self, rotation, tcp_rotation, R_c):
-        turn = pin.log3(rotation @ tcp_rotation.T)
+        turn = pin.log3(rotation.dot(tcp_rotation.T))
         if R_c is not None:
-            turn = R_c.T @ turn
+            turn = R_c.T.dot(turn)
         if self._rotation_mask is not None:
             turn *= self._rotation_mask
         return turn
@@ -143,27 +143,27 @@ class SetpointLeash:
                 allowed = max(length, size_before - max_step if self.out_of_reach else size_before)
                 if size > allowed:
                     correction = np.array(lead) * ((size - allowed) / size)
-                    position = position - (correction if R_c is None else R_c @ correction)
+                    position = position - (correction if R_c is None else R_c.dot(correction))
                     holding = True
             far = size > OUT_OF_REACH_LEAD * self.length
         if self._any_rotation and self._rotation_lead_bound(rotation, tcp_rotation) > min(
                 self.angle * self._scale, OUT_OF_REACH_LEAD * self.angle):
             turn = self._turn(rotation, tcp_rotation, R_c)
-            angle = math.sqrt(float(turn @ turn))
+            angle = math.sqrt(turn.dot(turn))
             max_angle = self.angle * self._scale
             if angle > max_angle:
                 before = self._turn(previous_rotation, tcp_rotation, R_c) if previous_rotation is not rotation \
                     else turn
-                angle_before = math.sqrt(float(before @ before))
+                angle_before = math.sqrt(before.dot(before))
                 allowed = max(max_angle, angle_before - max_turn if self.out_of_reach else angle_before)
                 if angle > allowed:
                     correction = turn * ((angle - allowed) / angle)
-                    rotation = pin.exp3(-(correction if R_c is None else R_c @ correction)) @ rotation
+                    rotation = pin.exp3(-(correction if R_c is None else R_c.dot(correction))).dot(rotation)
                     holding = True
             far = far or angle > OUT_OF_REACH_LEAD * self.angle
         if far and not holding:                  # short of x_d: counts only while the TCP stalls
             moved = None if last_tcp is None or dt <= 0.0 else tcp_position - last_tcp
-            far = moved is not None and float(moved @ moved) < (STALLED_SPEED * dt) ** 2
+            far = moved is not None and moved.dot(moved) < (STALLED_SPEED * dt) ** 2
             if far and measured_force is not None and self._any_translation and size > 0.0:
                 # ... and not held by a surface it presses on (the push back along the lead)
                 push_back = -float(lead[0] * measured_force[0] + lead[1] * measured_force[1]

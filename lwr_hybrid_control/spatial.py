@@ -22,7 +22,7 @@ def as_finite_vector(value, length, name):
         raise ValueError(f'{name} must be a list of {length} numbers: {error}') from None
     if vector.size != length:
         raise ValueError(f'{name} must have {length} values, got {vector.size}')
-    if not np.all(np.isfinite(vector)):
+    if not np.isfinite(vector).all():              # (the method: half np.all's call overhead)
         raise ValueError(f'{name} contains NaN or Inf: {vector.tolist()}')
     return vector
 

@@ -55,6 +55,7 @@ class ElbowWorkspace:
         self.forearm = float(np.linalg.norm(wrist - elbow))                   # l₂
         tcp = data.oMf[model.getFrameId(robot.tcp_frame)]
         self.wrist_offset = np.array(tcp.rotation.T @ (wrist - tcp.translation))   # o, TCP frame
+        self._offset, self._shoulder = tuple(self.wrist_offset.tolist()), tuple(self.shoulder.tolist())
         self.goal_limited = False          # the last goal given to limit_goal was moved in
         self.set_min_elbow_angle(min_elbow_angle)
         self.set_motion_axes(np.ones(6, dtype=bool), None)
@@ -83,7 +84,19 @@ class ElbowWorkspace:
             self._motion_projector = (R * motion.astype(float)) @ R.T
 
     def _wrist_from_shoulder(self, position, rotation):
-        return position + rotation @ self.wrist_offset - self.shoulder
+        return position + rotation.dot(self.wrist_offset) - self.shoulder
+
+    def _wrist_distance_sq(self, position, rotation):
+        """|w − s|² of a TCP pose on plain floats (the hot path's test: inside, nothing moves;
+        a quarter of the numpy version's cost)."""
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation.tolist()
+        x, y, z = position.tolist()
+        o0, o1, o2 = self._offset
+        s0, s1, s2 = self._shoulder
+        cx = x + (r00 * o0 + r01 * o1 + r02 * o2) - s0
+        cy = y + (r10 * o0 + r11 * o1 + r12 * o2) - s1
+        cz = z + (r20 * o0 + r21 * o1 + r22 * o2) - s2
+        return cx * cx + cy * cy + cz * cz
 
     def _limit(self, position, rotation, allowed):
         """``position`` moved along the motion axes so that its wrist point lies within
@@ -106,6 +119,9 @@ class ElbowWorkspace:
     def limit_goal(self, position, rotation):
         """The goal the setpoint moves to: ``position`` or, beyond the workspace, the nearest
         position within it at ``rotation``; records :attr:`goal_limited`."""
+        if self._wrist_distance_sq(position, rotation) <= self.radius * self.radius:
+            self.goal_limited = False
+            return position
         limited = self._limit(position, rotation, self.radius)
         self.goal_limited = limited is not position and float(
             (limited - position) @ (limited - position)) > LIMITED_TOLERANCE ** 2
@@ -115,8 +131,7 @@ class ElbowWorkspace:
         """The setpoint ``position`` (moved from the previous one by the rate limiter), its wrist
         point kept within r_max, or within the previous setpoint's distance if that was already
         farther (not pulled in: no torque step)."""
-        c = self._wrist_from_shoulder(position, rotation)
-        if float(c @ c) <= self.radius * self.radius:
+        if self._wrist_distance_sq(position, rotation) <= self.radius * self.radius:
             return position
         before = self._wrist_from_shoulder(previous_position, previous_rotation)
         return self._limit(position, rotation, max(self.radius, math.sqrt(float(before @ before))))
