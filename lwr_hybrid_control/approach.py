@@ -58,21 +58,23 @@ class ApproachBound:
         an axis at its contact; returns ``desired`` itself when nothing is bounded."""
         bounded = None
         approaching = self.approaching
+        goal, measured_f, desired_f = goal[:3].tolist(), measured[:3].tolist(), desired[:3].tolist()
+        velocity = velocity[:3].tolist()          # plain floats: numpy scalars cost ~5x (1 kHz path)
         for i in range(3):
             if not approaching[i]:
                 continue
-            target = float(goal[i])
+            target = goal[i]
             threshold = min(self.contact_force, 0.5 * abs(target))
             if threshold <= 0.0:
                 continue                          # no press asked for: nothing to approach yet
-            f = float(measured[i])
+            f = measured_f[i]
             if (f if target > 0.0 else -f) >= threshold:
                 approaching[i] = False            # touched: the force law as printed from here
                 self.active = bool(approaching.any())
                 self.first_contact_time[i] = time
                 continue
-            error = f - float(desired[i])         # Δf, Eq. 7
-            speed = float(velocity[i]) if error > 0.0 else -float(velocity[i])   # along the push
+            error = f - desired_f[i]              # Δf, Eq. 7
+            speed = velocity[i] if error > 0.0 else -velocity[i]   # along the push
             scale = 1.0 - speed * self._inverse_speed
             scale = 1.0 if scale > 1.0 else (-1.0 if scale < -1.0 else scale)
             if bounded is None:

@@ -350,6 +350,14 @@ def _cross(a, b):
     return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
+def _within(values, bounds):
+    """Every value within its (lower, upper) bound, inclusive (plain floats)."""
+    for value, (lower, upper) in zip(values, bounds):
+        if value < lower or value > upper:
+            return False
+    return True
+
+
 def _quaternion(R):
     """[x, y, z, w] with w >= 0 of a rotation matrix (no validation: hot-path outputs)."""
     # a column-major copy: pinocchio 4.1's Quaternion(R) leaks 25-80 bytes per call on a C-ordered
@@ -412,6 +420,8 @@ class HybridController:
         self._wrench_filter = LowPass(6, 0.0)
         self._velocity_filter = LowPass(robot.n, 0.0)
         self._tool_weight = robot.tool_mass * robot.gravity_vector      # base axes, N (constant)
+        self._tool_weight_list = tuple(self._tool_weight.tolist())
+        self._tool_com_list = tuple(np.asarray(robot.tool_com, dtype=float).tolist())
         self._commit(self._check(config if config is not None else ControllerConfig()),
                      changed=set(FIELD_NAMES))
         # outputs (valid after the first step)
@@ -618,6 +628,7 @@ class HybridController:
         self._limits_active = margin > 0.0 and self._k_jl > 0.0
         self._jl_lower = self.robot.lower_limits + margin    # the repulsion starts beyond these
         self._jl_upper = self.robot.upper_limits - margin
+        self._jl_bounds = tuple(zip(self._jl_lower.tolist(), self._jl_upper.tolist()))
         self._nullspace_active = self._k_ns > 0.0 or self._d_ns > 0.0 or self._limits_active
         if self._posture_ramp is not None:
             self._posture = self._posture_ramp.current
@@ -918,12 +929,16 @@ class HybridController:
             shift, turn = self._release_ramp.take_shift()
             old_p = old_p + shift
             if turn.any():
-                old_R = pin.exp3(turn) @ old_R
+                old_R = pin.exp3(turn).dot(old_R)
             if dt > 0.0:
                 release_twist[:3], release_twist[3:] = shift / dt, turn / dt
+        # the 3-vectors' norms on plain floats (numpy's call overhead is most of their cost)
+        v0, v1, v2, w0, w1, w2 = last_twist.tolist()
         delta = goal_p - old_p
-        distance = math.sqrt(delta.dot(delta))
-        reach = self._limited_speed(stream.moving, last_twist[:3], self._v_max, self._a_max, distance, dt) * dt
+        d0, d1, d2 = delta.tolist()
+        distance = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        reach = self._limited_speed(stream.moving, math.sqrt(v0 * v0 + v1 * v1 + v2 * v2), self._v_max,
+                                    self._a_max, distance, dt) * dt
         if distance > reach:
             position = old_p + delta * (reach / distance)
             at_goal = False
@@ -931,8 +946,10 @@ class HybridController:
             position = goal_p.copy()
             at_goal = True
         e = pin.log3(goal_R.dot(old_R.T))
-        angle = math.sqrt(e.dot(e))
-        reach_r = self._limited_speed(stream.moving, last_twist[3:], self._w_max, self._alpha_max, angle, dt) * dt
+        e0, e1, e2 = e.tolist()
+        angle = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+        reach_r = self._limited_speed(stream.moving, math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), self._w_max,
+                                      self._alpha_max, angle, dt) * dt
         if self._coordinates is not None and (distance > reach or angle > reach_r):
             # a general task model may couple translation and rotation (a screw): both move by the
             # same fraction of the way, so the setpoint stays on the consistent path (each limit
@@ -960,7 +977,7 @@ class HybridController:
         if limited is not position:                  # the wrist point swung outward on a turn
             position, at_goal = limited, False
         twist[:3] = position - last_p
-        twist[3:] = e if old_R is last_R else pin.log3(rotation @ last_R.T)
+        twist[3:] = e if old_R is last_R else pin.log3(rotation.dot(last_R.T))
         self.setpoint_position, self.setpoint_rotation = position, rotation
         if stream.moving:
             at_goal = False                           # the target moves on
@@ -987,7 +1004,7 @@ class HybridController:
         return None if self._measured_sensor is None else self.measured_wrench_compliant
 
     @staticmethod
-    def _limited_speed(streaming, last_twist, speed_max, acceleration_max, distance, dt):
+    def _limited_speed(streaming, last_speed, speed_max, acceleration_max, distance, dt):
         """The setpoint's speed this period: at most ``speed_max``; towards a target at rest (a
         goal that is not streamed) also at most the last speed plus ``acceleration_max`` dt and
         √(2 a d), the speed from which it stops at the target: a trapezoidal profile instead of a
@@ -995,8 +1012,7 @@ class HybridController:
         itself (:class:`GoalStream`): there the speed limit alone."""
         if streaming:
             return speed_max
-        last = math.sqrt(last_twist.dot(last_twist))
-        return min(speed_max, last + acceleration_max * dt, math.sqrt(2.0 * acceleration_max * distance))
+        return min(speed_max, last_speed + acceleration_max * dt, math.sqrt(2.0 * acceleration_max * distance))
 
     def _start_twist_blend(self, duration):
         """Bumpless transfer of the damper's velocity feed (a task change, tracking switched on):
@@ -1048,16 +1064,22 @@ class HybridController:
     def _measured_in_compliant(self):
         """The F/T reading as the wrench on the tool in Σ_c about o_c (current kinematics)."""
         robot = self.robot
-        W = self._measured_sensor.reshape(2, 3).T                      # columns f, m; sensor axes
-        R_s = robot.R_sensor
+        # on plain floats: two dozen 3-vector operations that numpy's call overhead dominates
+        fx, fy, fz, mx, my, mz = self._measured_sensor.tolist()          # sensor axes
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = robot.R_sensor.tolist()
         if self._tool_weight_compensation:                            # a hanging tool reads its weight
-            f_weight = R_s.T.dot(self._tool_weight)
-            W = W - np.column_stack((f_weight, _cross(robot.tool_com, f_weight)))
-        F = R_s.dot(W)                                                 # base axes, about p_sensor
-        F[:, 1] += _cross(robot.p_sensor - self._o_c, F[:, 0])        # moment about o_c
-        if not self._compliant_is_base:
-            F = self._R_c.T.dot(F)
-        return F.T.ravel()
+            wx, wy, wz = self._tool_weight_list
+            gx, gy, gz = r00 * wx + r10 * wy + r20 * wz, r01 * wx + r11 * wy + r21 * wz, r02 * wx + r12 * wy + r22 * wz
+            cx, cy, cz = self._tool_com_list
+            fx, fy, fz = fx - gx, fy - gy, fz - gz
+            mx, my, mz = mx - (cy * gz - cz * gy), my - (cz * gx - cx * gz), mz - (cx * gy - cy * gx)
+        Fx, Fy, Fz = r00 * fx + r01 * fy + r02 * fz, r10 * fx + r11 * fy + r12 * fz, r20 * fx + r21 * fy + r22 * fz
+        Mx, My, Mz = r00 * mx + r01 * my + r02 * mz, r10 * mx + r11 * my + r12 * mz, r20 * mx + r21 * my + r22 * mz
+        ax, ay, az = (robot.p_sensor - self._o_c).tolist()             # base axes, about p_sensor
+        F = np.array((Fx, Fy, Fz, Mx + (ay * Fz - az * Fy), My + (az * Fx - ax * Fz), Mz + (ax * Fy - ay * Fx)))
+        if not self._compliant_is_base:                               # moment about o_c, Σ_c axes
+            F = self._R_c.T.dot(F.reshape(2, 3).T).T.ravel()
+        return F
 
     def _measured_at_tcp(self, task_filter):
         """The last F/T reading as the wrench on the tool in base axes about the TCP, or None
@@ -1189,8 +1211,9 @@ class HybridController:
         if tau_ff is not None:
             tau_ic += tau_ff
         if self._nullspace_active:
+            # between the margins the repulsion is exactly zero: not computed (floats: cheaper)
             tau_limits = (joint_limit_torque(q_bar, self._jl_lower, self._jl_upper, self._k_jl)
-                          if self._limits_active else None)
+                          if self._limits_active and not _within(q_bar.tolist(), self._jl_bounds) else None)
             tau_ic += nullspace_torque(J, None, Lambda, q_bar, self._posture, theta_dot,
                                        self._k_ns, self._d_ns, M_inv=M_inv, tau_extra=tau_limits)
 

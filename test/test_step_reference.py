@@ -56,10 +56,10 @@ SCENARIOS = {
                              330: dict(damping_ratio=0.9),
                              450: dict(selection_vector=[0, 0, 0, 0, 0, 0])}),
     # Σ_c rotated and moved, a force axis along its x, moment about o_c (compliant_origin), a far
-    # goal (rate limiter, leash, wrist sphere), stale F/T data for 60 periods
+    # goal (rate limiter, leash, wrist sphere), the tool's weight compensated, stale F/T data for 60 periods
     'rotated-frame': dict(config=dict(selection_vector=[1, 0, 0, 0, 0, 0],
                                       compliant_frame=[-0.3, 0.1, 0.6, 0.3, -0.2, 0.5],
-                                      force_application_point='compliant_origin'),
+                                      force_application_point='compliant_origin', tool_weight_compensation=True),
                           wrench=[-8.0, 0.0, 0.0, 0.0, 0.0, 0.0], stream=False, far_goal=[-0.9, 0.5, 0.3],
                           stale=(300, 360), changes={}),
     # a screw (general task model), its force coordinates in the law
