@@ -411,6 +411,7 @@ class HybridController:
         self.setpoint_twist = np.zeros(6)           # ẋ_d of the last period, base axes [v; w]
         self.damped_twist = np.zeros(6)             # ẋ_d low-passed: what the damper subtracts
         self._release_twist = np.zeros(6)           # the part of ẋ_d that is a release's shaping
+        self._release_twist_set = False             # _release_twist may be non-zero
         self._setpoint_moved = False
         self._twist_active = False                  # damped_twist may be non-zero
         self._twist_blend_end = -math.inf           # until then the feed is blended (task change)
@@ -923,8 +924,12 @@ class HybridController:
         last_p, last_R = old_p, old_R
         twist = self.setpoint_twist                   # still last period's ẋ_d
         release_twist = self._release_twist
-        last_twist = twist if not release_twist.any() else twist - release_twist
-        release_twist[:] = 0.0
+        if self._release_twist_set:                   # (a flag: release_twist.any() every period costs)
+            last_twist = twist - release_twist
+            release_twist[:] = 0.0
+            self._release_twist_set = False
+        else:
+            last_twist = twist
         if self._release_ramp is not None:            # the release's shaping, taken as it is
             shift, turn = self._release_ramp.take_shift()
             old_p = old_p + shift
@@ -932,6 +937,7 @@ class HybridController:
                 old_R = pin.exp3(turn).dot(old_R)
             if dt > 0.0:
                 release_twist[:3], release_twist[3:] = shift / dt, turn / dt
+                self._release_twist_set = True
         # the 3-vectors' norms on plain floats (numpy's call overhead is most of their cost)
         v0, v1, v2, w0, w1, w2 = last_twist.tolist()
         delta = goal_p - old_p
@@ -1040,7 +1046,8 @@ class HybridController:
             if remaining > T:
                 T = remaining
             # a release's shaping is no motion of the task (ReleaseRamp): not fed to the damper
-            v += (dt / (T + dt)) * (self.setpoint_twist - self._release_twist - v)
+            target = self.setpoint_twist - self._release_twist if self._release_twist_set else self.setpoint_twist
+            v += (dt / (T + dt)) * (target - v)
         self._twist_active = self._setpoint_moved or v.dot(v) > 1e-24
         return v
 
