@@ -622,6 +622,7 @@ class HybridController:
         """Cache what the law reads from the ramps' current values."""
         ramps = self._gain_ramps
         self._torque_limits = ramps['torque_limits'].current
+        self._torque_limits_negative = -self._torque_limits
         self._k_ns = float(ramps['nullspace_stiffness'].current)
         self._d_ns = float(ramps['nullspace_damping'].current)
         self._k_jl = float(ramps['joint_limit_gain'].current)
@@ -1234,7 +1235,7 @@ class HybridController:
             np.maximum(tau, last - bound, out=tau)
         limits = self._torque_limits
         np.minimum(tau, limits, out=tau)
-        np.maximum(tau, -limits, out=tau)
+        np.maximum(tau, self._torque_limits_negative, out=tau)
         self.tau_ic, self.tau_fc, self.tau = tau_ic, tau_fc, tau
         self._last_tau = tau
         return tau.copy()
