@@ -1,21 +1,23 @@
 """HybridController.step against a reference trace of the code before the step-cost work (issue 13).
 
-The cheaper step (docs/step_cost.md) reformulates only exactly: the same products in the same
-order through cheaper calls (ndarray.dot instead of the @ gufunc, which numpy 2 dispatches to the
-same BLAS kernels; buffers reused; caches of values that did not change). Its torques therefore
+The cheaper step (docs/step_cost.md) reformulates only exactly: the same products through
+cheaper calls (ndarray.dot instead of the @ gufunc, which numpy 2 dispatches to the same BLAS
+kernels; buffers reused; caches of values that did not change), a few sums of three terms on
+plain floats in sequential order (BLAS may add them in another: rounding). Its torques therefore
 equal the old code's to rounding. The trace (test/data/step_reference.npz) was recorded with
 main's code before that work (``python test/test_step_reference.py --record``, main's tree on
 PYTHONPATH) over scenarios that keep every feature of the per-period path busy: a force axis
 approaching and then in contact (approach bound), streamed goals (goal stream), a setpoint that
 moves and is leashed, the workspace's wrist sphere, the inertia feed-forward, the measurement
-low-passes, stiffness and damping ramps, a force -> motion hand-over, a rotated compliant frame,
-a general task model (a screw) and stale F/T data.
+low-passes, stiffness and damping ramps, a force -> motion hand-over (release shaping), a rotated
+compliant frame with the moment about o_c and the tool's weight compensated, a general task
+model (a screw) and stale F/T data.
 
 Tolerance: the step's rounding is that of the eigendecomposition of Λ⁻¹ = J M⁻¹ Jᵀ (relative
 error ~ n eps cond(Λ⁻¹) in Λ and Λ^½), carried to τ by products of entries up to max|τ|;
-100 eps cond(Λ⁻¹) max|τ| covers it with a margin for the sums (n <= 7 terms each). On this
-machine the trace is reproduced bit for bit; a wrong term (e.g. the damper's ẋ_d, one axis of
-K_x, the tool weight) moves τ by 1e-3..10 Nm, many orders of magnitude above the bound.
+100 eps cond(Λ⁻¹) max|τ| (4-7e-8 Nm here) covers it with a margin for the sums (n <= 7 terms
+each). Measured: 7e-15 Nm. A wrong term is far above the bound (checked: the tool weight's sign
+flipped 3.2 Nm, the damper's ẋ_d 1 % short 0.08-0.2 Nm).
 """
 import sys
 from pathlib import Path
