@@ -931,10 +931,20 @@ class HybridController:
             self._release_twist_set = False
         else:
             last_twist = twist
-        if self._release_ramp is not None:            # the release's shaping, taken as it is
+        shifted = shifted_r = 0.0                     # m, rad the shaping moved x_d this period
+        if self._release_ramp is not None:            # the release's shaping, taken as it is ...
             shift, turn = self._release_ramp.take_shift()
+            # ... within the speed limits: released far from its goal (a goal 10 cm off the TCP,
+            # shaped over force_fade_time: 0.5 m/s) the shaping is faster than max_linear_speed;
+            # the rest is the rate limiter's, from what the shaping left of this period's reach
+            shifted, cap = math.sqrt(float(shift.dot(shift))), self._v_max * dt
+            if shifted > cap:
+                shift, shifted = shift * (cap / shifted), cap
+            shifted_r, cap_r = math.sqrt(float(turn.dot(turn))), self._w_max * dt
+            if shifted_r > cap_r:
+                turn, shifted_r = turn * (cap_r / shifted_r), cap_r
             old_p = old_p + shift
-            if turn.any():
+            if shifted_r > 0.0:
                 old_R = pin.exp3(turn).dot(old_R)
             if dt > 0.0:
                 release_twist[:3], release_twist[3:] = shift / dt, turn / dt
@@ -946,6 +956,8 @@ class HybridController:
         distance = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         reach = self._limited_speed(stream.moving, math.sqrt(v0 * v0 + v1 * v1 + v2 * v2), self._v_max,
                                     self._a_max, distance, dt) * dt
+        if shifted > 0.0:
+            reach = max(0.0, reach - shifted)
         if distance > reach:
             position = old_p + delta * (reach / distance)
             at_goal = False
@@ -957,6 +969,8 @@ class HybridController:
         angle = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
         reach_r = self._limited_speed(stream.moving, math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), self._w_max,
                                       self._alpha_max, angle, dt) * dt
+        if shifted_r > 0.0:
+            reach_r = max(0.0, reach_r - shifted_r)
         if self._coordinates is not None and (distance > reach or angle > reach_r):
             # a general task model may couple translation and rotation (a screw): both move by the
             # same fraction of the way, so the setpoint stays on the consistent path (each limit

@@ -377,7 +377,7 @@ class ReleaseRamp:
 
     def take_shift(self):
         """(translation, rotation vector) by which the shaping moved since the last call: the
-        setpoint takes it as it is, outside its rate and acceleration limits (the target's start
+        setpoint takes it as it is (within its speed limits), outside its acceleration limits (the target's start
         at the hand-over's TCP and its exponential approach are the release itself). Rate-limited,
         the setpoint lagged the exponential by up to 2 mm in the first 50 ms (2 m/s²), while the
         force law's output faded on the clock: the press dipped by 1 N; and its velocity, fed to
