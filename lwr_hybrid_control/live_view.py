@@ -104,6 +104,12 @@ class LiveView:
     def publish(self, state=None):
         """One view update: ``state`` (a :class:`scene.SceneState`; None: the scene now), and the
         newest message of each forwarded topic."""
+        for _ in self.stages(state):
+            pass
+
+    def stages(self, state=None):
+        """:meth:`publish` in slices (a generator: one part of the work per ``next``): the first
+        takes what the state does not hold (the controller's topics, the forwarded messages)."""
         if state is None:
             state = scene.state_of(self.physics, self.controller)
         if self.controller is not None:
@@ -112,17 +118,23 @@ class LiveView:
             if self._subscriptions is None:
                 self._subscribe()
             forwarded = {topic: self._take(topic) for topic in FORWARDED}
+        if state.tcp_quaternion is None:
+            position, quaternion = self.physics.tcp_pose()
+        else:
+            position, quaternion = state.tcp_position, state.tcp_quaternion
+        tcp_pose = pose_stamped_cdr(state.time_ns, scene.BASE_FRAME, position, quaternion)
+        yield
         if self.controller is None and forwarded[GOAL_POSE_TOPIC] is not None:
             from rclpy.serialization import deserialize_message
             position, quaternion = pose_values(deserialize_message(forwarded[GOAL_POSE_TOPIC], PoseStamped))
             self._goal_pose = (position, quaternion)
         if self.controller is None:         # a copy: the state may feed the other views too
             state = dataclasses.replace(state, goal_pose=self._goal_pose)
-        for topic, time_ns, data in self._encoder.encode(state):
-            self._channels[topic].log(data, log_time=time_ns)
-        position, quaternion = self.physics.tcp_pose()
-        self._channels[TCP_POSE_TOPIC].log(pose_stamped_cdr(state.time_ns, scene.BASE_FRAME, position, quaternion),
-                                           log_time=state.time_ns)
+        for messages in self._encoder.stages(state):
+            for topic, time_ns, data in messages:
+                self._channels[topic].log(data, log_time=time_ns)
+            yield
+        self._channels[TCP_POSE_TOPIC].log(tcp_pose, log_time=state.time_ns)
         for topic, data in forwarded.items():
             if data is not None:
                 self._channels[topic].log(bytes(data), log_time=state.time_ns)

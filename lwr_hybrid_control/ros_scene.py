@@ -81,10 +81,19 @@ class RosScene:
         return sorted(p.topic_name for p in self._publishers.values())
 
     def publish(self, state):
-        for topic, _, data in self._encoder.encode(state):
-            publisher = self._publishers.get(TOPIC_OF[topic])
-            if publisher is not None:
-                publisher.publish(data)
+        for _ in self.stages(state):
+            pass
+
+    def stages(self, state):
+        """:meth:`publish` in slices (a generator: one part of the work per ``next``; the first
+        samples nothing, ``state`` is all it reads)."""
+        yield
+        for messages in self._encoder.stages(state):
+            for topic, _, data in messages:
+                publisher = self._publishers.get(TOPIC_OF[topic])
+                if publisher is not None:
+                    publisher.publish(data)
+            yield
         self.published += 1
 
     def close(self):

@@ -110,10 +110,12 @@ class Joint:
         if self.kind not in ('revolute', 'continuous'):
             return self.origin_quaternion
         s = math.sin(value / 2)
-        return _quaternion_product(self._origin_quaternion, (*(self.axis * s), math.cos(value / 2)))
+        x, y, z = self._axis
+        return _quaternion_product(self._origin_quaternion, (x * s, y * s, z * s, math.cos(value / 2)))
 
-    def __post_init__(self):
+    def __post_init__(self):                # the view's update: plain floats, no array per joint
         object.__setattr__(self, '_origin_quaternion', self.origin_quaternion)
+        object.__setattr__(self, '_axis', tuple(float(v) for v in self.axis))
 
 
 class KinematicTree:
@@ -195,6 +197,7 @@ class SceneState:
     goal_pose: tuple = None           # the consistent goal (position, quaternion xyzw) (Eq. 14)
     tcp_position: np.ndarray = None   # the TCP (lwr_tcp) of q; None: computed through the tree
     boxes: tuple = ()                 # physics.scene_boxes(): (centre, quaternion xyzw, size) or None
+    tcp_quaternion: np.ndarray = None  # the TCP's orientation (xyzw) with tcp_position (the live view's tcp_pose)
 
 
 def state_of(physics, controller=None):
@@ -203,11 +206,11 @@ def state_of(physics, controller=None):
     enabled, pose = physics.surface
     # the F/T reading as published on ft_sensor/wrench (the sensor model's, noise and delay included)
     force = physics.sensor_rotation() @ physics.sensors.wrench[:3]
+    tcp, tcp_quaternion = physics.tcp_pose()        # MuJoCo's, the tree's to 1e-12 m
     state = SceneState(time_ns=physics.steps * int(round(physics.config.control_period * 1e9)),
-                       q=physics.q, plate_enabled=bool(enabled), plate_pose=np.asarray(pose, float),
+                       q=np.array(physics.q, float), plate_enabled=bool(enabled), plate_pose=np.array(pose, float),
                        plate_size=np.asarray(physics.config.surface_size, float), measured_force=force,
-                       tcp_position=physics.tcp_pose()[0],      # MuJoCo's, the tree's to 1e-12 m
-                       boxes=tuple(physics.scene_boxes()))
+                       tcp_position=tcp, tcp_quaternion=tcp_quaternion, boxes=tuple(physics.scene_boxes()))
     if controller is not None:
         task = controller.kinestatic_filter
         if task is not None:

@@ -19,37 +19,40 @@ class CdrWriter:
     """Appends CDR primitives, aligned relative to the end of the encapsulation header.
 
     Messages of one layout (same strings, same sequence lengths) differ only in their numbers:
-    given the :meth:`template` of a first one, a writer only fills the numbers in at their offsets
-    (strings are then part of the layout and skipped), ~4x cheaper for the live view."""
+    given the :meth:`template` of a first one, a writer only collects the numbers (strings are
+    then part of the layout and skipped) and :meth:`bytes` writes the whole message with one
+    precompiled ``struct.Struct`` (the template's other bytes, strings and padding, are constant
+    items of it): the live view's update, ~0.4 µs per field instead of ~1.5."""
 
-    def __init__(self, template=None):
-        if template is None:
-            self.buffer, self.slots, self._next = bytearray(_HEADER), [], None
+    def __init__(self, template=None, start=0):
+        if template is None:        # ``start``: the offset (mod 8) at which this part of a message begins
+            self.buffer, self.slots, self._layout = bytearray(_HEADER) + bytes(start), [], None
         else:
-            data, self.slots = template
-            self.buffer, self._next = bytearray(data), 0
+            self._layout, self._gaps, self._tail = template
+            self._values, self._next = [], 0
+            self.pack, self.string = self._collect, _skip
 
     def align(self, size):
         self.buffer += b'\x00' * (-(len(self.buffer) - len(_HEADER)) % size)
 
     def pack(self, size, fmt, *values):
         """Values of one primitive size (an aligned run of them)."""
-        if self._next is not None:
-            offset, code = self.slots[self._next]
-            self._next += 1
-            struct.pack_into(code, self.buffer, offset, *values)
-            return
         self.align(size)
         code = '<' + fmt
         self.slots.append((len(self.buffer), code))
         self.buffer += struct.pack(code, *values)
 
+    def _collect(self, size, fmt, *values):
+        gap = self._gaps[self._next]            # the constant bytes before this field, or None
+        self._next += 1
+        if gap is not None:
+            self._values.append(gap)
+        self._values += values
+
     def uint32(self, value):
         self.pack(4, 'I', value)
 
     def string(self, text):
-        if self._next is not None:           # part of the layout: already in the template
-            return
         data = text.encode('utf-8') + b'\x00'
         self.align(4)
         self.buffer += struct.pack('<I', len(data)) + data
@@ -63,10 +66,37 @@ class CdrWriter:
         self.string(frame_id)
 
     def bytes(self):
+        if self._layout is not None:
+            if self._tail is not None:
+                self._values.append(self._tail)
+            return self._layout.pack(*self._values)
         return bytes(self.buffer)
 
     def template(self):
-        return bytes(self.buffer), self.slots
+        """(Struct of the whole message, the constant bytes before each field or None, after the
+        last one or None): a run of constant bytes is an ``Ns`` item, zeros (padding) ``Nx``."""
+        data, fmt, gaps, end = bytes(self.buffer), ['<'], [], 0
+
+        def constant(chunk):
+            if not chunk:
+                return None
+            if not any(chunk):
+                fmt.append(f'{len(chunk)}x')
+                return None
+            fmt.append(f'{len(chunk)}s')
+            return chunk
+        for offset, code in self.slots:
+            gaps.append(constant(data[end:offset]))
+            fmt.append(code[1:])
+            end = offset + struct.calcsize(code)
+        tail = constant(data[end:])
+        layout = struct.Struct(''.join(fmt))
+        assert layout.size == len(data)
+        return layout, gaps, tail
+
+
+def _skip(text):
+    """A string of a template's layout: already one of its constant items."""
 
 
 _TEMPLATES = {}             # layout key -> template; a handful of layouts per scene
@@ -121,37 +151,74 @@ def tf_message_cdr(time_ns, transforms):
     return _done(key, writer)
 
 
+_STAMP = struct.Struct('<iI')
+_BODIES = {}                # (frame, namespace, marker id, start mod 8) -> (its numbers packed, its bytes)
+_BODIES_MAX = 256
+_NUMBERS = {}               # (points, colours) -> Struct of a marker's numbers (the cache's exact key)
+
+
+def _marker_body(spec, frame_id, namespace, start):
+    """One visualization_msgs/Marker after its stamp, beginning at offset ``start`` (mod 8) of the
+    message (Jazzy's Marker: with texture, uv coordinates and mesh_file, all empty here). A marker
+    whose numbers are those of the last one of its id (the plate, the boxes, a DELETE) is the
+    same bytes: kept, keyed by its numbers packed (exact: -0.0 is not 0.0)."""
+    shape = (len(spec.points), len(spec.colours))
+    numbers = _NUMBERS.get(shape)
+    if numbers is None:
+        numbers = _NUMBERS[shape] = struct.Struct(f'<3i10d4f{3 * shape[0]}d{4 * shape[1]}f')
+    exact = numbers.pack(spec.id, spec.type, spec.action, *spec.position, *spec.quaternion, *spec.scale,
+                         *spec.colour, *(v for point in spec.points for v in point),
+                         *(v for colour in spec.colours for v in colour))
+    slot = (frame_id, namespace, spec.id, start)
+    kept = _BODIES.get(slot)
+    if kept is not None and kept[0] == exact:
+        return kept[1]
+    key = ('marker', frame_id, namespace, start) + shape
+    writer = CdrWriter(_TEMPLATES.get(key), start)
+    writer.string(frame_id)                             # the header's, after the stamp
+    writer.string(namespace)
+    writer.pack(4, 'iii', spec.id, spec.type, spec.action)
+    writer.pack(8, '10d', *spec.position, *spec.quaternion, *spec.scale)      # pose, scale
+    writer.pack(4, '4f', *spec.colour)
+    writer.pack(4, 'iI', 0, 0)                          # lifetime 0: forever
+    writer.pack(1, 'B', 0)                              # frame_locked
+    writer.uint32(len(spec.points))
+    for point in spec.points:
+        writer.pack(8, '3d', *point)
+    writer.uint32(len(spec.colours))
+    for colour in spec.colours:
+        writer.pack(4, '4f', *colour)
+    writer.string('')                                   # texture_resource
+    writer.header(0, '')                                # texture: sensor_msgs/CompressedImage
+    writer.string('')                                   # ... format
+    writer.uint32(0)                                    # ... data
+    writer.uint32(0)                                    # uv_coordinates
+    writer.string('')                                   # text
+    writer.string('')                                   # mesh_resource
+    writer.string('')                                   # mesh_file.filename
+    writer.uint32(0)                                    # mesh_file.data
+    writer.pack(1, 'B', 0)                              # mesh_use_embedded_materials
+    body = _done(key, writer)[len(_HEADER) + start:]
+    if len(_BODIES) >= _BODIES_MAX:
+        _BODIES.clear()
+    _BODIES[slot] = (exact, body)
+    return body
+
+
 def marker_array_cdr(specs, time_ns, frame_id=scene.BASE_FRAME, namespace=scene.MARKER_NAMESPACE):
-    """visualization_msgs/MarkerArray of [scene.MarkerSpec] (Jazzy's Marker: with texture, uv
-    coordinates and mesh_file, all empty here)."""
-    key = ('markers', frame_id, namespace) + tuple((len(s.points), len(s.colours)) for s in specs)
-    writer = _writer(key)
-    writer.uint32(len(specs))
+    """visualization_msgs/MarkerArray of [scene.MarkerSpec]: the markers' bytes (each aligned as
+    CDR aligns it in the message: its start mod 8) after their count, each stamped ``time_ns``."""
+    stamp = _STAMP.pack(*divmod(int(time_ns), 1_000_000_000))
+    parts, length = [_HEADER, struct.pack('<I', len(specs))], 4       # length: after the header
     for spec in specs:
-        writer.header(time_ns, frame_id)
-        writer.string(namespace)
-        writer.pack(4, 'iii', spec.id, spec.type, spec.action)
-        writer.pack(8, '10d', *spec.position, *spec.quaternion, *spec.scale)      # pose, scale
-        writer.pack(4, '4f', *spec.colour)
-        writer.pack(4, 'iI', 0, 0)                          # lifetime 0: forever
-        writer.pack(1, 'B', 0)                              # frame_locked
-        writer.uint32(len(spec.points))
-        for point in spec.points:
-            writer.pack(8, '3d', *point)
-        writer.uint32(len(spec.colours))
-        for colour in spec.colours:
-            writer.pack(4, '4f', *colour)
-        writer.string('')                                   # texture_resource
-        writer.header(0, '')                                # texture: sensor_msgs/CompressedImage
-        writer.string('')                                   # ... format
-        writer.uint32(0)                                    # ... data
-        writer.uint32(0)                                    # uv_coordinates
-        writer.string('')                                   # text
-        writer.string('')                                   # mesh_resource
-        writer.string('')                                   # mesh_file.filename
-        writer.uint32(0)                                    # mesh_file.data
-        writer.pack(1, 'B', 0)                              # mesh_use_embedded_materials
-    return _done(key, writer)
+        pad = -length % 4                               # the stamp's int32
+        if pad:
+            parts.append(bytes(pad))
+        length += pad + _STAMP.size
+        body = _marker_body(spec, frame_id, namespace, length % 8)
+        parts += (stamp, body)
+        length += len(body)
+    return b''.join(parts)
 
 
 class SceneEncoder:
@@ -178,9 +245,16 @@ class SceneEncoder:
         self._latched_due = True
 
     def encode(self, state):
+        return [message for messages in self.stages(state) for message in messages]
+
+    def stages(self, state):
+        """:meth:`encode` in parts, a list of messages per part (the view's update in slices of
+        ~0.05 ms, scene_views.py): latched and /tf, then the markers' descriptions (none), then
+        the markers. ``state`` is the sample's: it must not change meanwhile (state_of copies)."""
         out = self.latched(state.time_ns) if self._latched_due else []
         self._latched_due = False
         out.append(('/tf', state.time_ns, tf_message_cdr(state.time_ns, self.tree.transforms(state.q))))
-        out.append((scene.MARKER_TOPIC, state.time_ns,
-                    marker_array_cdr(scene.markers(state, self.tree), state.time_ns)))
-        return out
+        yield out
+        specs = scene.markers(state, self.tree)
+        yield []
+        yield [(scene.MARKER_TOPIC, state.time_ns, marker_array_cdr(specs, state.time_ns))]

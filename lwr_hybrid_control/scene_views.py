@@ -3,10 +3,18 @@
 for RViz (:mod:`lwr_hybrid_control.ros_scene`, parameter ``ros_scene``, live), fed by one wall-time
 timer of the node at ``view_rate``: a view update never runs inside a control period's callbacks,
 and with both views off there is no timer at all.
+
+An update runs in slices (:meth:`SceneViews._tick`): the view's timer samples the scene (copies:
+q, the forces, the poses) and the rest, encoding and sending, follows one part per callback of a
+second timer every ``SLICE_PERIOD`` (cancelled in between updates), so that no callback holds the
+simulator's thread for more than ~0.1 ms (benchmarks/bench_view.py: the 1 kHz loop, in one process
+with the controller, has ~0.05 ms idle per period; a whole update in one block dropped the next
+period). The bytes are those of one whole :meth:`SceneViews.publish`, stamped with the sample.
 """
 from lwr_hybrid_control import scene
 
 _WARN_PERIOD = 1.0          # s, throttle of a failing update's report
+SLICE_PERIOD = 1e-3         # s between the slices of an update (~6 of them: done within ~6 ms)
 
 
 class SceneViews:
@@ -18,6 +26,7 @@ class SceneViews:
             raise ValueError(f'view_rate must be in [1, 100] updates/s, got {rate:g}')
         self._node, self._period = node, 1.0 / rate
         self.live_view = self.ros_scene = self._timer = self._controller = None
+        self._slicer = self._pending = None
 
     @property
     def controller(self):
@@ -50,6 +59,8 @@ class SceneViews:
         """The ROS topics on (their publishers made, the description sent with the next update) or
         off (the publishers destroyed)."""
         from lwr_hybrid_control.ros_scene import RosScene
+        if self._pending is not None:           # the update under way finished with the views it sampled
+            self._run(None)
         if enabled and self.ros_scene is None:
             if self.refuse_ros_scene():
                 raise ValueError(self.refuse_ros_scene())
@@ -66,23 +77,63 @@ class SceneViews:
     def _timing(self):
         on = self.live_view is not None or self.ros_scene is not None
         if on and self._timer is None:
-            self._timer = self._node.create_timer(self._period, self.publish, clock=self._node._wall)
+            self._timer = self._node.create_timer(self._period, self._tick, clock=self._node._wall)
+            self._slicer = self._node.create_timer(SLICE_PERIOD, self._slice, clock=self._node._wall)
+            self._slicer.cancel()
         elif not on and self._timer is not None:
             self._node.destroy_timer(self._timer)
-            self._timer = None
+            self._node.destroy_timer(self._slicer)
+            self._timer = self._slicer = self._pending = None
 
-    def publish(self):
-        """One update of every view on, from one sample of the scene."""
+    def _update(self):
+        """One update of every view on, as a generator of slices: the sample and each view's own
+        (the first ``next`` of its stages) before the first yield, then one part per ``next``."""
+        state = scene.state_of(self._node.physics, self._controller)
+        stages = [view.stages(state) for view in (self.live_view, self.ros_scene) if view is not None]
+        for stage in stages:
+            next(stage)
+        yield
+        for stage in stages:
+            for _ in stage:
+                yield
+
+    def _run(self, slices):
+        """Runs ``slices`` (a number, or None: all) of the pending update; True while some remain."""
         try:
-            state = scene.state_of(self._node.physics, self._controller)
-            if self.live_view is not None:
-                self.live_view.publish(state)
-            if self.ros_scene is not None:
-                self.ros_scene.publish(state)
+            while slices is None or slices > 0:
+                next(self._pending)
+                slices = None if slices is None else slices - 1
+            return True
+        except StopIteration:
+            pass
         except Exception as error:  # noqa: BLE001 - a view never stops the simulator
             self._node._log.error(f'view update failed: {error!r}', key='view update', period=_WARN_PERIOD)
+        self._pending = None
+        return False
+
+    def _tick(self):
+        """The view's timer: the last update finished if it has not (it has ~6 ms, the period is
+        >= 10 ms), the scene sampled, the slices started."""
+        if self._pending is not None:
+            self._run(None)
+        self._pending = self._update()
+        if self._run(1):
+            self._slicer.reset()
+
+    def _slice(self):
+        if self._pending is None or not self._run(1):
+            self._slicer.cancel()
+
+    def publish(self):
+        """One whole update of every view on, from one sample of the scene, now."""
+        if self._pending is not None:
+            self._run(None)
+        self._pending = self._update()
+        self._run(None)
 
     def close(self):
+        if self._pending is not None:
+            self._run(None)
         if self.live_view is not None:
             self.live_view.close()
             self.live_view = None
