@@ -16,7 +16,8 @@ GIL from the loop):
              scene/markers, /tf and /tf_static where tf2_msgs is importable)
 
 1 update     one view update of each mode (scene sampled, messages written, handed to the server /
-             published): median / p99 / max wall time
+             published) whole, and in the slices the views' timers run it in (the longest slice
+             of an update: what one callback holds the loop's thread): median / p99 / max wall time
 2 realtime   the nodes in one process paced at 1 kHz (``lockstep: false``), --realtime-seconds
              per run, modes interleaved (off, foxglove, ros_scene; the order rotated per round)
              --rounds times: deadline misses (bench_all's definitions: a period late by > 1 ms at
@@ -191,19 +192,34 @@ def bench_update(context, updates, mode):
         system.run_until(2.5)                       # pressing on the plate: every marker drawn
         time.sleep(1.0)                             # the viewer has subscribed
         view = _view_of(system, mode)
-        times = []
+        times, slices = [], []
         for _ in range(updates):
             system.run_until(system.sim_time + 0.01)
             start = time.perf_counter()
             view.publish(scene.state_of(system.sim.physics, system.controller._core))
             times.append(time.perf_counter() - start)
+        slices = []                                 # as the views' timers run it: in slices
+        for _ in range(updates):
+            system.run_until(system.sim_time + 0.01)
+            parts, start = [], time.perf_counter()        # the first part: the sample (the view's tick)
+            stages = view.stages(scene.state_of(system.sim.physics, system.controller._core))
+            for _ in stages:
+                now = time.perf_counter()
+                parts.append(now - start)
+                start = time.perf_counter()
+            parts.append(time.perf_counter() - start)
+            slices.append(parts)
         time.sleep(0.5)
     finally:
         counts = _close_viewer(viewer)
         system.close()
     times = np.array(times) * 1e6
+    largest = np.array([max(parts) for parts in slices]) * 1e6        # the longest callback of an update
+    every = np.concatenate([parts for parts in slices]) * 1e6
     return {'updates': updates, 'median_us': float(np.median(times)), 'p99_us': float(np.percentile(times, 99)),
-            'max_us': float(times.max()), 'viewer_messages': counts.get('messages', 0),
+            'max_us': float(times.max()), 'slices_per_update': len(slices[0]),
+            'largest_slice_median_us': float(np.median(largest)), 'largest_slice_p99_us': float(np.percentile(largest, 99)),
+            'slice_p99_us': float(np.percentile(every, 99)), 'slice_max_us': float(every.max()), 'viewer_messages': counts.get('messages', 0),
             'viewer_bytes': counts.get('bytes', 0)}
 
 
@@ -252,14 +268,16 @@ def realtime_run(context, mode, seconds, warmup=2.0):
         view = _view_of(system, mode)
         published0 = view.published if view is not None else 0
         updates = []
-        if view is not None:                        # the update's wall time (an instance attribute)
-            publish = view.publish
+        if view is not None:                        # each slice's wall time (an instance attribute)
+            run = sim.views._run
 
-            def timed_publish(state):
+            def timed_run(slices):
                 start = time.perf_counter()
-                publish(state)
-                updates.append((start, time.perf_counter()))
-            view.publish = timed_publish
+                try:
+                    return run(slices)
+                finally:
+                    updates.append((start, time.perf_counter()))
+            sim.views._run = timed_run
         load0, cpu0, steps0 = os.getloadavg()[0], time.process_time(), sim.physics.steps
         recorder.recording = True
         run_start = time.perf_counter()
@@ -271,6 +289,8 @@ def realtime_run(context, mode, seconds, warmup=2.0):
         analysis = deadline_analysis(wall, steps * PERIOD)
         clustering = near_updates(wall, updates, run_start, run_end) if updates else None
         published = (view.published - published0) if view is not None else 0
+        if clustering:                              # the windows are slices: per update, per slice
+            clustering['slices'], clustering['updates'] = clustering['updates'], published
     finally:
         counts = _close_viewer(viewer)
         system.close()
@@ -460,6 +480,9 @@ def main(argv=None):
         print(f"1 update {mode:9s}: median {u['median_us']:.0f} us, p99 {u['p99_us']:.0f} us, max {u['max_us']:.0f} us "
               f"({u['updates']} updates; the viewer received {u['viewer_messages']} messages); at "
               f"{report['view_rate_hz']:g}/s {report['view_rate_hz'] * u['median_us'] * 1e-4:.2f} % of a second")
+        print(f"  in {u['slices_per_update']} slices (the sample first): the longest of an update median "
+              f"{u['largest_slice_median_us']:.0f} us, p99 {u['largest_slice_p99_us']:.0f} us; every slice p99 "
+              f"{u['slice_p99_us']:.0f} us, max {u['slice_max_us']:.0f} us")
     off_rate = report['lockstep']['verdict']['off']['periods_per_s']['median']
     for mode, u in report['update'].items():      # what the update's time predicts
         share = report['view_rate_hz'] * u['median_us'] * 1e-6              # of a wall second

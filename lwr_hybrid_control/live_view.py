@@ -109,20 +109,20 @@ class LiveView:
 
     def stages(self, state=None):
         """:meth:`publish` in slices (a generator: one part of the work per ``next``): the first
-        takes what the state does not hold (the controller's topics, the forwarded messages)."""
+        takes what the state does not hold (copies of the controller's values, the forwarded
+        messages), then each part of the encoding and each send is one."""
         if state is None:
             state = scene.state_of(self.physics, self.controller)
         if self.controller is not None:
-            forwarded = self._controller_topics(state.time_ns)
+            forwarded = self._controller_values(state)
         else:
             if self._subscriptions is None:
                 self._subscribe()
             forwarded = {topic: self._take(topic) for topic in FORWARDED}
         if state.tcp_quaternion is None:
-            position, quaternion = self.physics.tcp_pose()
+            tcp = self.physics.tcp_pose()
         else:
-            position, quaternion = state.tcp_position, state.tcp_quaternion
-        tcp_pose = pose_stamped_cdr(state.time_ns, scene.BASE_FRAME, position, quaternion)
+            tcp = state.tcp_position, state.tcp_quaternion
         yield
         if self.controller is None and forwarded[GOAL_POSE_TOPIC] is not None:
             from rclpy.serialization import deserialize_message
@@ -130,25 +130,30 @@ class LiveView:
             self._goal_pose = (position, quaternion)
         if self.controller is None:         # a copy: the state may feed the other views too
             state = dataclasses.replace(state, goal_pose=self._goal_pose)
-        for messages in self._encoder.stages(state):
-            for topic, time_ns, data in messages:
-                self._channels[topic].log(data, log_time=time_ns)
+        out = []
+        for messages in self._encoder.stages(state):       # each part encoded: a slice
+            out += messages
             yield
-        self._channels[TCP_POSE_TOPIC].log(tcp_pose, log_time=state.time_ns)
-        for topic, data in forwarded.items():
-            if data is not None:
-                self._channels[topic].log(bytes(data), log_time=state.time_ns)
+        out.append((TCP_POSE_TOPIC, state.time_ns, pose_stamped_cdr(state.time_ns, scene.BASE_FRAME, *tcp)))
+        out += [(topic, state.time_ns, data() if callable(data) else bytes(data))
+                for topic, data in forwarded.items() if data is not None]
+        yield
+        # all sent in one slice: the SDK's first log of a burst costs ~30-150 us (it wakes the server's
+        # thread; the GIL held), each further one ~1 us
+        for topic, time_ns, data in out:
+            self._channels[topic].log(data, log_time=time_ns)
         self.published += 1
 
-    def _controller_topics(self, time_ns):
-        """The controller node's inspection topics, from its core (the same values and frames)."""
+    def _controller_values(self, state):
+        """The controller node's inspection topics from its core (the same values and frames): the
+        values copied now, each message written when sent (a callable)."""
         from lwr_hybrid_control.controller_node import COMPLIANT_FRAME
-        core = self.controller
-        position, quaternion = core.filtered_goal
-        return {'/controller/filtered_pose': pose_stamped_cdr(time_ns, scene.BASE_FRAME, position, quaternion),
-                '/controller/measured_wrench': wrench_stamped_cdr(time_ns, COMPLIANT_FRAME,
-                                                                  core.measured_wrench_compliant),
-                '/controller/filtered_wrench': wrench_stamped_cdr(time_ns, COMPLIANT_FRAME, core.filtered_wrench)}
+        core, time_ns = self.controller, state.time_ns
+        position, quaternion = state.goal_pose if state.goal_pose is not None else core.filtered_goal
+        measured, filtered = list(map(float, core.measured_wrench_compliant)), list(map(float, core.filtered_wrench))
+        return {'/controller/filtered_pose': lambda: pose_stamped_cdr(time_ns, scene.BASE_FRAME, position, quaternion),
+                '/controller/measured_wrench': lambda: wrench_stamped_cdr(time_ns, COMPLIANT_FRAME, measured),
+                '/controller/filtered_wrench': lambda: wrench_stamped_cdr(time_ns, COMPLIANT_FRAME, filtered)}
 
     def close(self):
         self.server.stop()

@@ -85,15 +85,16 @@ class RosScene:
             pass
 
     def stages(self, state):
-        """:meth:`publish` in slices (a generator: one part of the work per ``next``; the first
-        samples nothing, ``state`` is all it reads)."""
+        """:meth:`publish` in slices (a generator: one part of the work per ``next``: the first
+        samples nothing, ``state`` is all it reads; then each part of the encoding, each send)."""
         yield
-        for messages in self._encoder.stages(state):
-            for topic, _, data in messages:
-                publisher = self._publishers.get(TOPIC_OF[topic])
+        for messages in self._encoder.stages(state):       # a part encoded: a slice
+            yield
+            for topic, _, data in messages:                 # each send a slice (rclpy holds the GIL
+                publisher = self._publishers.get(TOPIC_OF[topic])   # in it: 20-450 us, the load's)
                 if publisher is not None:
                     publisher.publish(data)
-            yield
+                    yield
         self.published += 1
 
     def close(self):
