@@ -155,6 +155,10 @@ class LiveView:
                 '/controller/measured_wrench': lambda: wrench_stamped_cdr(time_ns, COMPLIANT_FRAME, measured),
                 '/controller/filtered_wrench': lambda: wrench_stamped_cdr(time_ns, COMPLIANT_FRAME, filtered)}
 
+    def resend_latched(self):
+        """The robot description and /tf_static again with the next update."""
+        self._encoder.resend_latched()
+
     def close(self):
         self.server.stop()
         for channel in self._channels.values():

@@ -97,6 +97,10 @@ class RosScene:
                     yield
         self.published += 1
 
+    def resend_latched(self):
+        """The robot description and /tf_static again with the next update."""
+        self._encoder.resend_latched()
+
     def close(self):
         for publisher in self._publishers.values():
             self._node.destroy_publisher(publisher)

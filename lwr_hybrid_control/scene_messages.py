@@ -159,22 +159,60 @@ _NUMBERS = {}               # (points, colours) -> Struct of a marker's numbers 
 
 def _marker_body(spec, frame_id, namespace, start):
     """One visualization_msgs/Marker after its stamp, beginning at offset ``start`` (mod 8) of the
-    message (Jazzy's Marker: with texture, uv coordinates and mesh_file, all empty here). A marker
-    whose numbers are those of the last one of its id (the plate, the boxes, a DELETE) is the
-    same bytes: kept, keyed by its numbers packed (exact: -0.0 is not 0.0)."""
+    message. A marker whose numbers are those of the last one of its id (the plate, the boxes, a
+    DELETE) is the same bytes: kept, keyed by its numbers packed (exact: -0.0 is not 0.0); another
+    one of a known layout is its template's Struct with the numbers put in at their places."""
     shape = (len(spec.points), len(spec.colours))
     numbers = _NUMBERS.get(shape)
     if numbers is None:
         numbers = _NUMBERS[shape] = struct.Struct(f'<3i10d4f{3 * shape[0]}d{4 * shape[1]}f')
-    exact = numbers.pack(spec.id, spec.type, spec.action, *spec.position, *spec.quaternion, *spec.scale,
-                         *spec.colour, *(v for point in spec.points for v in point),
-                         *(v for colour in spec.colours for v in colour))
+    values = (spec.id, spec.type, spec.action, *spec.position, *spec.quaternion, *spec.scale, *spec.colour,
+              *(v for point in spec.points for v in point), *(v for colour in spec.colours for v in colour))
+    exact = numbers.pack(*values)
     slot = (frame_id, namespace, spec.id, start)
     kept = _BODIES.get(slot)
     if kept is not None and kept[0] == exact:
         return kept[1]
     key = ('marker', frame_id, namespace, start) + shape
-    writer = CdrWriter(_TEMPLATES.get(key), start)
+    compiled = _COMPILED.get(key)
+    if compiled is not None:
+        layout, arguments, places = compiled
+        arguments = list(arguments)
+        for place, value in zip(places, values):
+            arguments[place] = value
+        body = layout.pack(*arguments)[len(_HEADER) + start:]
+    else:
+        writer = CdrWriter(_TEMPLATES.get(key), start)
+        _write_marker(writer, spec, frame_id, namespace)
+        body = _done(key, writer)[len(_HEADER) + start:]
+        if key in _TEMPLATES:
+            _COMPILED[key] = _compiled(_TEMPLATES[key], spec, frame_id, namespace, len(values))
+    if len(_BODIES) >= _BODIES_MAX:
+        _BODIES.clear()
+    _BODIES[slot] = (exact, body)
+    return body
+
+
+_COMPILED = {}              # marker layout key -> (Struct, its arguments, the places of a marker's numbers)
+
+
+def _compiled(template, spec, frame_id, namespace, count):
+    """The arguments of ``template``'s Struct for a marker of ``spec``'s shape with placeholders
+    where its numbers go (found by writing a marker of placeholders: the one layout description)."""
+    marks = [object() for _ in range(count)]
+    k = iter(marks)
+    take = lambda n: tuple(next(k) for _ in range(n))  # noqa: E731
+    stand_in = scene.MarkerSpec(next(k), next(k), next(k), take(3), take(4), take(3), take(4),
+                                tuple(take(3) for _ in spec.points), tuple(take(4) for _ in spec.colours))
+    writer = CdrWriter(template)
+    _write_marker(writer, stand_in, frame_id, namespace)
+    arguments = writer._values + ([writer._tail] if writer._tail is not None else [])
+    where = {id(value): place for place, value in enumerate(arguments)}
+    return template[0], tuple(arguments), tuple(where[id(mark)] for mark in marks)
+
+
+def _write_marker(writer, spec, frame_id, namespace):
+    """Jazzy's Marker after its stamp (with texture, uv coordinates and mesh_file, all empty here)."""
     writer.string(frame_id)                             # the header's, after the stamp
     writer.string(namespace)
     writer.pack(4, 'iii', spec.id, spec.type, spec.action)
@@ -198,11 +236,6 @@ def _marker_body(spec, frame_id, namespace, start):
     writer.string('')                                   # mesh_file.filename
     writer.uint32(0)                                    # mesh_file.data
     writer.pack(1, 'B', 0)                              # mesh_use_embedded_materials
-    body = _done(key, writer)[len(_HEADER) + start:]
-    if len(_BODIES) >= _BODIES_MAX:
-        _BODIES.clear()
-    _BODIES[slot] = (exact, body)
-    return body
 
 
 def marker_array_cdr(specs, time_ns, frame_id=scene.BASE_FRAME, namespace=scene.MARKER_NAMESPACE):

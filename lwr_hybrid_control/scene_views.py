@@ -125,9 +125,14 @@ class SceneViews:
             self._slicer.cancel()
 
     def publish(self):
-        """One whole update of every view on, from one sample of the scene, now."""
+        """One whole update of every view on, from one sample of the scene, now. An update under
+        way in slices is dropped (its sample is older; sent now it would follow this one's call
+        but precede its bytes), its latched messages due again."""
         if self._pending is not None:
-            self._run(None)
+            self._pending.close()
+            for view in (self.live_view, self.ros_scene):
+                if view is not None:
+                    view.resend_latched()
         self._pending = self._update()
         self._run(None)
 

@@ -216,3 +216,36 @@ def test_ros_scene_toggles_live_and_bad_values_are_refused(ros_context, monkeypa
         sim.destroy_node()
     with pytest.raises((ParameterException, ValueError)):
         _sim(ros_context, ros_scene=True, view_rate=0.5)
+
+
+def test_an_update_in_slices_sends_the_sample_of_its_tick(ros_context, monkeypatch):
+    """The views' timer samples the scene and the slice timer encodes and sends it one part per
+    callback (scene_views.py): the simulator stepping between the slices changes nothing of what is
+    sent: /tf and the markers are those of the state at the tick, stamped with its time. (On the old
+    code an update was one callback: no _tick and _slice.)"""
+    from std_msgs.msg import String
+    from visualization_msgs.msg import MarkerArray
+    monkeypatch.setattr(ros_scene, 'tf_message_type', lambda: (String, None))
+    sim = _sim(ros_context, ros_scene=True)
+    listener = _Listener(ros_context, {'/scene/markers': (MarkerArray, 10), '/tf': (String, 100)})
+    try:
+        assert _spin(listener.executor, lambda: sim.count_subscribers('/scene/markers') >= 1
+                     and sim.count_subscribers('/tf') >= 1)
+        views, tree = sim.views, scene.KinematicTree.from_urdf_file()
+        views._tick()
+        state = scene.state_of(sim.physics)                 # the tick's sample: nothing moved since
+        slices = 1
+        while views._pending is not None:
+            for _ in range(3):                              # control periods between the slices
+                sim._advance()
+            views._slice()
+            slices += 1
+        assert slices >= 5 and sim.sim_time_ns > state.time_ns
+        assert listener.wait(['/scene/markers', '/tf'])
+        assert listener.received['/tf'][-1] == scene_messages.tf_message_cdr(state.time_ns, tree.transforms(state.q))
+        assert listener.received['/scene/markers'][-1] == scene_messages.marker_array_cdr(
+            scene.markers(state, tree), state.time_ns)
+        assert views.ros_scene.published == 1
+    finally:
+        listener.close()
+        sim.destroy_node()
