@@ -12,8 +12,9 @@ of CPU per period here). A simulator without a controller in its process takes t
 from subscriptions instead (depth 1, newest only, of a node no executor spins: no callback in
 any control period; the controller then publishes them).
 
-Cost: :meth:`LiveView.publish` runs at the view's rate (``view_rate``, 20 Hz by default, in the
-timer of :mod:`lwr_hybrid_control.scene_views`), not per control period: ~0.5 ms of the simulator's thread per update here (benchmarks/bench_view.py).
+Cost: an update runs at the view's rate (``view_rate``, 20 Hz by default), not per control period,
+in slices (:meth:`LiveView.stages`, driven by :mod:`lwr_hybrid_control.scene_views`): ~0.3 ms of
+the simulator's thread per update in all, the longest slice ~0.08 ms (benchmarks/bench_view.py).
 """
 import dataclasses
 

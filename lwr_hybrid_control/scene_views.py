@@ -6,7 +6,8 @@ and with both views off there is no timer at all.
 
 An update runs in slices (:meth:`SceneViews._tick`): the view's timer samples the scene (copies:
 q, the forces, the poses) and the rest, encoding and sending, follows one part per callback of a
-second timer every ``SLICE_PERIOD`` (cancelled in between updates), so that no callback holds the
+second timer every ``SLICE_PERIOD`` (at most a tenth of the view's period; cancelled in between
+updates), so that no callback holds the
 simulator's thread for more than ~0.1 ms (benchmarks/bench_view.py: the 1 kHz loop, in one process
 with the controller, has ~0.05 ms idle per period; a whole update in one block dropped the next
 period). The bytes are those of one whole :meth:`SceneViews.publish`, stamped with the sample.
@@ -14,7 +15,9 @@ period). The bytes are those of one whole :meth:`SceneViews.publish`, stamped wi
 from lwr_hybrid_control import scene
 
 _WARN_PERIOD = 1.0          # s, throttle of a failing update's report
-SLICE_PERIOD = 1e-3         # s between the slices of an update (~6 of them: done within ~6 ms)
+SLICE_PERIOD = 5e-3         # s between the slices of an update (6-8 of them), at most a tenth of the
+                            # view's period: the loop, ~0.05 ms idle per period in one process, makes
+                            # up a slice's delay before the next (1 ms apart they added up: drops)
 
 
 class SceneViews:
@@ -78,7 +81,8 @@ class SceneViews:
         on = self.live_view is not None or self.ros_scene is not None
         if on and self._timer is None:
             self._timer = self._node.create_timer(self._period, self._tick, clock=self._node._wall)
-            self._slicer = self._node.create_timer(SLICE_PERIOD, self._slice, clock=self._node._wall)
+            self._slicer = self._node.create_timer(min(SLICE_PERIOD, self._period / 10), self._slice,
+                                                   clock=self._node._wall)
             self._slicer.cancel()
         elif not on and self._timer is not None:
             self._node.destroy_timer(self._timer)
@@ -112,8 +116,8 @@ class SceneViews:
         return False
 
     def _tick(self):
-        """The view's timer: the last update finished if it has not (it has ~6 ms, the period is
-        >= 10 ms), the scene sampled, the slices started."""
+        """The view's timer: the last update finished if it has not (its 6-8 slices take at most
+        0.8 of the period), the scene sampled, the slices started."""
         if self._pending is not None:
             self._run(None)
         self._pending = self._update()
