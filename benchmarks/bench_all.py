@@ -464,8 +464,8 @@ class StepRecorder:
         self.brake_engagements = 0
         step, engage = physics.step, physics.engage_brakes
 
-        def recorded_step(tau):
-            step(tau)
+        def recorded_step(tau, *args, **kwargs):        # (the node passes checked=True)
+            step(tau, *args, **kwargs)
             if self.recording and self.n < self.wall.size:
                 self.wall[self.n] = time.perf_counter()
                 self.steps[self.n] = physics.steps
@@ -1060,7 +1060,7 @@ def zero_compute():
     from lwr_sim.physics import LwrPhysics
     physics_step, control_step = LwrPhysics.step, HybridController.step
 
-    def count_only(self, tau_m):
+    def count_only(self, tau_m, *args, **kwargs):       # (the node passes checked=True)
         self._steps += 1
 
     def first_torques(self, theta, theta_dot, t):
