@@ -58,18 +58,18 @@ lwr_sim:
     foxglove_host: 127.0.0.1
     foxglove_port: 8765
     # View updates per second of wall time [1, 100], for the Foxglove server and ros_scene alike
-    # (one timer): each costs ~0.8 ms of the simulator's thread (scene sampled, messages written,
-    # sent; benchmarks/bench_view.py), so 20/s is ~1.6 % of it; a 3D view looks smooth at that
-    # rate. The recordings carry the scene at 100 Hz of simulated time (scene.RECORDING_RATE).
+    # (one timer): each costs ~0.3 ms of the simulator's thread in slices of <= ~0.08 ms, 5 ms apart
+    # (scene sampled, messages written, sent; benchmarks/bench_view.py), so 20/s is ~0.6 % of it;
+    # a 3D view looks smooth at that rate. The recordings carry the scene at 100 Hz of simulated time (scene.RECORDING_RATE).
     view_rate: 20.0
     # Publish the same scene as ROS topics for RViz (live; docs/view.md, "RViz"): robot_description
     # (std_msgs/String, transient-local, once), /tf_static (transient-local) and /tf (tf2_msgs/
     # TFMessage; only where tf2_msgs is importable: it is not in the PyPI wheels, a full ROS 2
     # install has it; else skipped with a warning) and scene/markers (visualization_msgs/
     # MarkerArray), at view_rate in the view's own timer, never inside a control period. Off by
-    # default: in one process with the controller (bringup) an update of ~0.8 ms in one block
-    # drops ~0.5-0.7 control periods on a loaded 2-CPU machine; with the nodes as processes (the
-    # launch file) no cost was measurable (docs/view.md, "What the views cost").
+    # default. Measured on a quiet machine: in one process with the controller (bringup) no
+    # deadline cost (+22 us of CPU per period); with the nodes as processes its synchronous DDS
+    # write lost 1.5 % of the periods in two of three runs (docs/view.md, "What the views cost").
     ros_scene: false
 
     # --- joints, Eq. 3 (live: joint_stiffness, joint_damping) -------------------------------------
