@@ -8,7 +8,7 @@ not changed):
   setup      building harness.System (the nodes, their parameters, the recording subscriptions)
   loop       System.run_until: the lock-step closed loop, recording every chosen topic and the
              3D scene samples (the per-period cost)
-  mcap       experiment._write_mcap: the recording.mcap files (topics + the scene's TF and markers)
+  mcap       experiment.write_mcap: the recording.mcap files (topics + the scene's TF and markers)
   plot       the matplotlib figure(s)
   animation  experiment.write_animation: the off-screen rendered animation.gif (--no-animation
              skips it: then no GIF is written)
@@ -84,7 +84,7 @@ def instrumented(timer, animation=True):
     from lwr_hybrid_control import experiment, harness
     patches = [(harness.System, '__init__', timer.wrap('setup', harness.System.__init__, register=True)),
                (harness.System, 'run_until', timer.wrap('loop', harness.System.run_until)),
-               (experiment, '_write_mcap', timer.wrap('mcap', experiment._write_mcap)),
+               (experiment, 'write_mcap', timer.wrap('mcap', experiment.write_mcap)),
                (experiment, 'plot', timer.wrap('plot', experiment.plot))]
     if animation:
         patches.append((experiment, 'write_animation', timer.wrap('animation', experiment.write_animation)))

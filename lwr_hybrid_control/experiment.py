@@ -202,7 +202,9 @@ def shortened(experiment):
 RECORD_FROM = 'publishers'
 
 
-def _topics():
+def recorded_topics():
+    """Topic -> message type of what every experiment records (the transitions and insertion
+    experiments use it too)."""
     from geometry_msgs.msg import PoseStamped, WrenchStamped
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
@@ -253,7 +255,7 @@ def run(experiment, context, output_dir=None, progress=True, overrides=None, dat
         trajectory={'segment_duration': SEGMENT_DURATION, 'start_delay': experiment.start_delay,
                     'orientation': [float(v) for v in experiment.orientation],
                     **overrides.get('trajectory', {})},
-        record=_topics(), record_from=RECORD_FROM, scene_rate=scene.RECORDING_RATE)
+        record=recorded_topics(), record_from=RECORD_FROM, scene_rate=scene.RECORDING_RATE)
     events = []
     if any(experiment.goal_wrench):
         events.append((START_DELAY, lambda: system.publish_goal_wrench(experiment.goal_wrench)))
@@ -287,7 +289,7 @@ def run(experiment, context, output_dir=None, progress=True, overrides=None, dat
     if output_dir is not None:
         out = Path(output_dir) / experiment.name
         out.mkdir(parents=True, exist_ok=True)
-        _write_mcap(system, out / 'recording.mcap')
+        write_mcap(system, out / 'recording.mcap')
         plot(experiment, data, out / 'plot.png')
         write_animation(system, out / 'animation.gif')
         with open(out / 'metrics.json', 'w', encoding='utf-8') as stream:
@@ -297,7 +299,7 @@ def run(experiment, context, output_dir=None, progress=True, overrides=None, dat
     return metrics, problems
 
 
-def _write_mcap(system, path):
+def write_mcap(system, path):
     """The recorded topics, and the 3D scene of ``system.scene`` (docs/view.md): the robot
     description, the TF tree and the markers."""
     from lwr_hybrid_control import scene

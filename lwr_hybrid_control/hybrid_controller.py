@@ -53,7 +53,7 @@ from .impedance import (cartesian_inertia, factorized_damping, impedance_torque,
                         nullspace_torque, pose_error)
 from .impedance_ramp import Ramp, TaskImpedance, preload_shift
 from .joint_elasticity import joint_stiffness_problem
-from .kinestatic import LENGTH_SCALE_RANGE, TASK_FILTERS, KinestaticFilter, task_filter_class, validate_selection_vector
+from .kinestatic import LENGTH_SCALE_RANGE, TASK_FILTERS, task_filter_class, validate_selection_vector
 from .task_model import TaskModel, flat_values
 from .measurement_filter import LowPass
 from .task_transition import (check_compliant_frame_reference, compliant_frame_pose, entering_axes, hand_over,
@@ -96,6 +96,14 @@ def _default(name):
 
 def _from_yaml(name):
     return field(default_factory=lambda: _default(name))
+
+
+def _clip_norm(vector, limit):
+    """(``vector`` scaled to a norm of at most ``limit``, its norm after that)."""
+    size = math.sqrt(float(vector.dot(vector)))
+    if size > limit:
+        return vector * (limit / size), limit
+    return vector, size
 
 
 def _vector(value, length, name, minimum=None, strict=False):
@@ -937,12 +945,8 @@ class HybridController:
             # ... within the speed limits: released far from its goal (a goal 10 cm off the TCP,
             # shaped over force_fade_time: 0.5 m/s) the shaping is faster than max_linear_speed;
             # the rest is the rate limiter's, from what the shaping left of this period's reach
-            shifted, cap = math.sqrt(float(shift.dot(shift))), self._v_max * dt
-            if shifted > cap:
-                shift, shifted = shift * (cap / shifted), cap
-            shifted_r, cap_r = math.sqrt(float(turn.dot(turn))), self._w_max * dt
-            if shifted_r > cap_r:
-                turn, shifted_r = turn * (cap_r / shifted_r), cap_r
+            shift, shifted = _clip_norm(shift, self._v_max * dt)
+            turn, shifted_r = _clip_norm(turn, self._w_max * dt)
             old_p = old_p + shift
             if shifted_r > 0.0:
                 old_R = pin.exp3(turn).dot(old_R)
@@ -1189,14 +1193,15 @@ class HybridController:
         p_unfiltered = None
         if coordinates is not None:                   # a general task model: the coordinates of a
             measured, desired = coordinates[1].dot(measured), coordinates[1].dot(desired)
+        x_dot = J.dot(theta_dot)                      # the TCP twist, for the approach and Eq. 5
         if self._approach.active:                     # no contact yet: the TCP speed is bounded
             if coordinates is None:
-                v_c = J[:3].dot(theta_dot)
+                v_c = x_dot[:3]
                 if not self._compliant_is_base:
                     v_c = self._R_c.T.dot(v_c)
                 goal = self.filtered_wrench
             else:                                     # the rates the coordinates' power pairs with
-                twist = self._R_c.T.dot(J.dot(theta_dot).reshape(2, 3).T).T.ravel()
+                twist = self._R_c.T.dot(x_dot.reshape(2, 3).T).T.ravel()
                 v_c = coordinates[0].T.dot(twist)[:3]
                 goal = coordinates[1].dot(self.filtered_wrench)
             desired = self._approach.bounded_desired(measured, desired, goal, v_c, time)
@@ -1229,7 +1234,7 @@ class HybridController:
         tau_ff = (feed.torque(x_dot_d, dt, J, M_inv, Lambda,
                               None if release is None else (release.leaving_t, release.leaving_r))
                   if feed.enabled else None)
-        tau_ic = impedance_torque(J, x_tilde, J.dot(theta_dot), impedance.stiffness, D_x, g, x_dot_d)   # Eq. 5
+        tau_ic = impedance_torque(J, x_tilde, x_dot, impedance.stiffness, D_x, g, x_dot_d)   # Eq. 5
         if tau_ff is not None:
             tau_ic += tau_ff
         if self._nullspace_active:

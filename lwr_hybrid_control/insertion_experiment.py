@@ -121,7 +121,7 @@ def _system(context, sim, controller):
     from lwr_hybrid_control import experiment as ex
     from lwr_hybrid_control import scene
     from lwr_hybrid_control.harness import System
-    system = System(context, sim=sim, controller=controller, record=ex._topics(),
+    system = System(context, sim=sim, controller=controller, record=ex.recorded_topics(),
                     record_from=ex.RECORD_FROM, scene_rate=scene.RECORDING_RATE)      # the 3D scene: arm, peg, hole (docs/view.md)
     probe = Probe(system.sim.physics)
     # raw: the probe reads the simulator, not the message (no deserialisation per period)
@@ -181,7 +181,7 @@ def run_insertion(context, output_dir=None, progress=None, misalignment=MISALIGN
         from lwr_hybrid_control import experiment as ex
         out = Path(output_dir) / 'insertion'
         out.mkdir(parents=True, exist_ok=True)
-        ex._write_mcap(system, out / 'recording.mcap')
+        ex.write_mcap(system, out / 'recording.mcap')
         ex.write_animation(system, out / 'animation.gif')
         plot_insertion(data, out / 'plot.png')
         _write_metrics(out, 'insertion', Insertion.title, metrics, problems)
@@ -350,7 +350,7 @@ def run_invariance(context, output_dir=None, progress=None, distances=INVARIANCE
             metrics[name][f'{d:g}'] = result
             series[(name, d)] = data
             if out is not None:
-                ex._write_mcap(system, out / f'recording_{name}_d{d * 1e3:.0f}mm.mcap')
+                ex.write_mcap(system, out / f'recording_{name}_d{d * 1e3:.0f}mm.mcap')
                 if name == filters[-1] and d == distances[-1]:   # one animation: the last run
                     ex.write_animation(system, out / 'animation.gif')
             system.close()

@@ -120,7 +120,7 @@ def run(context, output_dir=None, progress=None):
         sim={'initial_tcp_pose': list(ex.START) + [float(v) for v in rpy], 'surface_enabled': True,
              'surface_friction': 0.0, 'surface_pose': list(PLATE), 'disturbance_point': ex.PUSH_POINT},
         controller={'selection_vector': MOTION, 'stiffness': STIFFNESS, **ex.FORCE_GAINS},
-        record=ex._topics(), record_from=ex.RECORD_FROM, scene_rate=RECORDING_RATE)
+        record=ex.recorded_topics(), record_from=ex.RECORD_FROM, scene_rate=RECORDING_RATE)
     physics = system.sim.physics
     samples = Samples()
 
@@ -177,7 +177,7 @@ def run(context, output_dir=None, progress=None):
     if output_dir is not None:
         out = Path(output_dir) / 'transitions'
         out.mkdir(parents=True, exist_ok=True)
-        ex._write_mcap(system, out / 'recording.mcap')
+        ex.write_mcap(system, out / 'recording.mcap')
         ex.write_animation(system, out / 'animation.gif')
         plot(data, torques, torque_times, out / 'plot.png')
         with open(out / 'metrics.json', 'w', encoding='utf-8') as stream:

@@ -425,6 +425,6 @@ def test_the_foxglove_layout_shows_topics_recordings_and_the_live_view_have():
     used = set(three_d['topics']) | {three_d['layers']['urdf']['topic']}
     used |= {series['value'].split('.')[0] for name, panel in panels.items() if name.startswith('Plot!')
              for series in panel['paths']}
-    recorded = set(experiment._topics()) | set(scene.TOPICS)
+    recorded = set(experiment.recorded_topics()) | set(scene.TOPICS)
     live = set(scene.TOPICS) | set(live_view.FORWARDED) | {live_view.TCP_POSE_TOPIC}
     assert used <= recorded and used <= live
