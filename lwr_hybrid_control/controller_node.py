@@ -28,10 +28,11 @@ from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from lwr_hybrid_control import resources, spinning
+from lwr_hybrid_control import message_layouts, resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
 from lwr_hybrid_control.throttle import Episode, Listened, ThrottledLog
 from lwr_hybrid_control.messages import pose_values, wrench_values
@@ -42,6 +43,7 @@ from lwr_hybrid_control.kinestatic import LENGTH_SCALE_RANGE
 from lwr_hybrid_control.robot import TCP_FRAME, RobotModel
 
 BASE_FRAME = 'lwr_base_link'
+SENSOR_FRAME = 'lwr_ft_sensor'       # the F/T readings' frame (ft_sensor/wrench)
 # Plausibility of a joint state (motor side theta, theta_dot): no joint of this arm is more than one
 # turn from zero (the URDF's ranges are +-170 deg at most; theta differs from the link angle by the
 # joint deflection, < 0.04 rad), nor turns at 100 rad/s (the LWR4's rated speeds are 1.9-3.6 rad/s).
@@ -216,23 +218,15 @@ def _reach(robot):
     return float(sum(np.linalg.norm(offset) for offset in offsets))
 
 
-def _fill_pose_arrays(msg, pose):
-    """messages.fill_pose of one of the core's (position, quaternion) outputs, its floats taken by
-    tolist (the same values; a third of the generic conversion's cost, 3 poses per period)."""
+def _pose_numbers(pose):
+    """One of the core's (position, quaternion) outputs as the 7 numbers of a Pose."""
     position, quaternion = pose
-    target = msg.pose
-    p, o = target.position, target.orientation
-    p.x, p.y, p.z = np.asarray(position, dtype=float).tolist()
-    o.x, o.y, o.z, o.w = np.asarray(quaternion, dtype=float).tolist()
-    return msg
+    return np.asarray(position, dtype=float).tolist() + np.asarray(quaternion, dtype=float).tolist()
 
 
-def _fill_wrench_array(msg, wrench):
-    """messages.fill_wrench of one of the core's wrenches (6 values), by tolist."""
-    target = msg.wrench
-    f, m = target.force, target.torque
-    f.x, f.y, f.z, m.x, m.y, m.z = np.asarray(wrench, dtype=float).tolist()
-    return msg
+def _wrench_numbers(wrench):
+    """One of the core's wrenches (6 values) as the numbers of a Wrench."""
+    return np.asarray(wrench, dtype=float).tolist()
 
 
 def _beyond_ft_range(wrench):
@@ -290,6 +284,7 @@ class ControllerNode(Node):
         self._joints_in_order = False   # ... and it is the identity
         self._joint_names = None  # ... and the message names it was resolved from
         self._state_time = None   # s, time of the latest accepted joint state (its stamp)
+        self._published_torques = None   # the last motor_torques published (7,)
         self._reach_warned_at = None   # s (control time) of the last 'out of reach' warning
         self.add_pre_set_parameters_callback(lambda changes: coerce_all(changes, _DECLARED_TYPES))
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -301,31 +296,32 @@ class ControllerNode(Node):
         self._filtered_wrench_pub = self.create_publisher(WrenchStamped, '~/filtered_wrench', 10)
         self._tcp_pub = self.create_publisher(PoseStamped, '~/tcp_pose', 10)
         self._measured_pub = self.create_publisher(WrenchStamped, '~/measured_wrench', 10)
+        # the loop's two inputs serialized (raw): the simulator's layout is read directly
+        # (message_layouts), any other message by rclpy
         self.create_subscription(JointState, 'joint_states',
-                                 self._guarded('joint_states', self._on_joint_state), sensor_qos)
+                                 self._guarded('joint_states', self._on_joint_state), sensor_qos, raw=True)
         self.create_subscription(WrenchStamped, 'ft_sensor/wrench',
-                                 self._guarded('ft_sensor/wrench', self._on_wrench), sensor_qos)
+                                 self._guarded('ft_sensor/wrench', self._on_wrench), sensor_qos, raw=True)
         self.create_subscription(PoseStamped, 'goal_pose', self._guarded('goal_pose', self._on_goal_pose), 10)
         self.create_subscription(WrenchStamped, 'goal_wrench',
                                  self._guarded('goal_wrench', self._on_goal_wrench), 10)
 
-        # reused messages: the control loop allocates as little as it can
-        self._torque_msg = Float64MultiArray()
-        self._pose_msgs = {key: PoseStamped() for key in ('filtered', 'setpoint', 'tcp')}
-        for key in ('filtered', 'setpoint', 'tcp'):
-            self._pose_msgs[key].header.frame_id = BASE_FRAME
-        self._wrench_msgs = {key: WrenchStamped() for key in ('filtered', 'measured')}
-        for key in ('filtered', 'measured'):
-            self._wrench_msgs[key].header.frame_id = COMPLIANT_FRAME
+        # the loop's messages by their fixed layouts (message_layouts: rclpy's bytes, a sixth of
+        # its cost); joint_states in the model's joint order, as the simulator publishes it
+        self._layout_torques = message_layouts.float64_array(self._robot.n)
+        self._layout_joints = message_layouts.joint_state(self._robot.joint_names)
+        self._layout_ft = message_layouts.wrench_stamped(SENSOR_FRAME)
+        self._joint_slots = tuple(self._layout_joints.slices[name] for name in ('stamp', 'position', 'velocity'))
+        self._ft_slots = tuple(self._layout_ft.slices[name] for name in ('stamp', 'wrench'))
+        pose, wrench = message_layouts.pose_stamped(BASE_FRAME), message_layouts.wrench_stamped(COMPLIANT_FRAME)
         self._inspection = [
-            (Listened(publisher), publisher, msg, fill, attribute)
-            for publisher, msg, fill, attribute in (
-                (self._filtered_pose_pub, self._pose_msgs['filtered'], _fill_pose_arrays, 'filtered_goal'),
-                (self._setpoint_pub, self._pose_msgs['setpoint'], _fill_pose_arrays, 'setpoint'),
-                (self._tcp_pub, self._pose_msgs['tcp'], _fill_pose_arrays, 'tcp_pose'),
-                (self._filtered_wrench_pub, self._wrench_msgs['filtered'], _fill_wrench_array, 'filtered_wrench'),
-                (self._measured_pub, self._wrench_msgs['measured'], _fill_wrench_array,
-                 'measured_wrench_compliant'))]
+            (Listened(publisher), publisher, layout, numbers, attribute)
+            for publisher, layout, numbers, attribute in (
+                (self._filtered_pose_pub, pose, _pose_numbers, 'filtered_goal'),
+                (self._setpoint_pub, pose, _pose_numbers, 'setpoint'),
+                (self._tcp_pub, pose, _pose_numbers, 'tcp_pose'),
+                (self._filtered_wrench_pub, wrench, _wrench_numbers, 'filtered_wrench'),
+                (self._measured_pub, wrench, _wrench_numbers, 'measured_wrench_compliant'))]
         self.get_logger().info(
             f'controller ready: '
             + (f'task_twists={list(config.task_twists)}, ' if config.task_twists
@@ -423,12 +419,18 @@ class ControllerNode(Node):
 
     # --- inputs -----------------------------------------------------------------------------
     def _on_wrench(self, msg):
-        if msg.header.frame_id != 'lwr_ft_sensor':
-            self._log.warning(
-                f"measured wrench in frame '{msg.header.frame_id}' refused: expected 'lwr_ft_sensor'",
-                key='wrench frame', period=2.0)
-            return
-        wrench = wrench_values(msg)
+        values = self._layout_ft.decode(msg) if isinstance(msg, bytes) else None
+        if values is not None:                   # the sensor's frame (the layout's constant)
+            wrench = values[self._ft_slots[1]]
+        else:
+            if isinstance(msg, bytes):
+                msg = deserialize_message(msg, WrenchStamped)
+            if msg.header.frame_id != SENSOR_FRAME:
+                self._log.warning(
+                    f"measured wrench in frame '{msg.header.frame_id}' refused: expected '{SENSOR_FRAME}'",
+                    key='wrench frame', period=2.0)
+                return
+            wrench = wrench_values(msg)
         if not all(math.isfinite(v) for v in wrench):
             self._log.warning('measured wrench with NaN/Inf refused', key='wrench non-finite', period=2.0)
             return
@@ -519,12 +521,29 @@ class ControllerNode(Node):
 
     def _on_joint_state(self, msg):
         """One control period per joint state (the simulator's lock-step relies on it)."""
+        values = self._layout_joints.decode(msg) if isinstance(msg, bytes) else None
+        if values is not None:                # the model's joints in its order (the layout's names)
+            stamp, position, velocity = self._joint_slots
+            theta, theta_dot = np.array(values[position]), np.array(values[velocity])
+            sec, nanosec = values[stamp]
+        else:
+            if isinstance(msg, bytes):
+                msg = deserialize_message(msg, JointState)
+            joints = self._joints_of(msg)
+            if joints is None:
+                return
+            theta, theta_dot = joints
+            sec, nanosec = msg.header.stamp.sec, msg.header.stamp.nanosec
+        self._control(theta, theta_dot, sec, nanosec)
+
+    def _joints_of(self, msg):
+        """(θ, θ̇) of a JointState in the model's joint order, or None (refused, said why)."""
         n = len(msg.position)
         if n != 7 or len(msg.velocity) != 7:
             self._log.warning(
                 f'joint_states with {n} positions and {len(msg.velocity)} velocities refused: expected 7 each',
                 key='joint_states length', period=2.0)
-            return
+            return None
         names = msg.name
         if self._joint_index is None or names != self._joint_names:
             # the order is re-resolved whenever the names differ from the last message's (any of
@@ -533,14 +552,16 @@ class ControllerNode(Node):
             if index is None:
                 self._log.warning(f'joint_states names {list(names)} do not match '
                                   f'{self._robot.joint_names}', key='joint_states names', period=2.0)
-                return
+                return None
             self._joint_index, self._joint_names = index, list(names)
             self._joints_in_order = bool(np.array_equal(index, np.arange(7)))
         if self._joints_in_order:             # the model's order: a copy, no reordering
-            theta, theta_dot = np.array(msg.position, dtype=float), np.array(msg.velocity, dtype=float)
-        else:
-            theta = np.asarray(msg.position, dtype=float)[self._joint_index]
-            theta_dot = np.asarray(msg.velocity, dtype=float)[self._joint_index]
+            return np.array(msg.position, dtype=float), np.array(msg.velocity, dtype=float)
+        return (np.asarray(msg.position, dtype=float)[self._joint_index],
+                np.asarray(msg.velocity, dtype=float)[self._joint_index])
+
+    def _control(self, theta, theta_dot, sec, nanosec):
+        """The control period of an accepted joint state (θ, θ̇ in the model's order)."""
         # one comparison per array on the hot path (NaN fails it too); the reason when it fails
         if not ((np.abs(theta) <= JOINT_POSITION_RANGE).all() and (np.abs(theta_dot) <= JOINT_SPEED_RANGE).all()):
             if not (np.isfinite(theta).all() and np.isfinite(theta_dot).all()):
@@ -549,14 +570,13 @@ class ControllerNode(Node):
                 self._log.warning(self._implausible_joint_state(theta, theta_dot), key='joint_states range',
                                   period=2.0)
             return
-        stamp = msg.header.stamp
-        time = stamp.sec + stamp.nanosec * 1e-9
+        time = sec + nanosec * 1e-9
         if time == 0.0:
             time = self._now()
         self._state_time = time
         tau = self._core.step(theta, theta_dot, time)
-        self._torque_msg.data = tau.tolist()
-        self._torque_pub.publish(self._torque_msg)
+        self._published_torques = tau
+        self._torque_pub.publish(self._layout_torques.encode(tau.tolist()))
         if self._core.ft_stale or self._ft_frozen.active:
             if self._first_state_time is None:
                 self._first_state_time = time
@@ -564,7 +584,7 @@ class ControllerNode(Node):
             self._ft_frozen.update(frozen, time, self._ft_frozen_text, self._ft_resumed_text)
         if self._core.goal_out_of_reach:
             self._warn_out_of_reach(time)
-        self._publish_inspection(stamp)
+        self._publish_inspection((sec, nanosec))
 
     def _ft_frozen_text(self):
         return (f'no F/T data on ft_sensor/wrench for more than ft_timeout '
@@ -591,14 +611,12 @@ class ControllerNode(Node):
 
     # --- outputs ----------------------------------------------------------------------------
     def _publish_inspection(self, stamp):
-        """The inspection topics, each only while somebody listens (asked every 100 periods):
-        five publishes and three quaternion conversions cost ~130 us of a 1 ms period
-        (benchmarks/bench_all.py)."""
+        """The inspection topics, each only while somebody listens (asked every 100 periods), by
+        their layouts; ``stamp``: (sec, nanosec) of the joint state."""
         core = self._core
-        for listened, publisher, msg, fill, attribute in self._inspection:
+        for listened, publisher, layout, numbers, attribute in self._inspection:
             if listened():
-                msg.header.stamp = stamp
-                publisher.publish(fill(msg, getattr(core, attribute)))
+                publisher.publish(layout.encode(stamp, numbers(getattr(core, attribute))))
 
 
 def main(args=None):

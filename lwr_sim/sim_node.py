@@ -44,7 +44,6 @@ moved to the TCP here). Tool-frame wrenches are turned into world axes once, whe
 Rejected messages (wrong length, NaN/Inf, empty, unknown frame) leave the previous command or
 disturbance in force and log a throttled warning that names the reason.
 """
-import array
 import math
 import time
 
@@ -56,15 +55,16 @@ from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 
-from lwr_hybrid_control import resources, spinning
+from lwr_hybrid_control import message_layouts, resources, spinning
 from lwr_hybrid_control.parameters import coerce_all, coerce_overrides
 from lwr_hybrid_control.throttle import Episode, Listened, ThrottledLog
-from lwr_hybrid_control.messages import fill_pose, wrench_values
+from lwr_hybrid_control.messages import wrench_values
 from lwr_hybrid_control.scene_views import SceneViews
 from lwr_sim.pacing import RealTimeSchedule
 from lwr_sim.physics import (DISTURBANCE_POINTS, JOINT_NAMES, N_JOINTS, LwrPhysics, SimConfig,
@@ -276,7 +276,7 @@ class SimNode(Node):
         self._pub_clock = self.create_publisher(ClockMsg, '/clock', 10)
         self._pub_rtf = self.create_publisher(Float64, '~/real_time_factor', 10)
         self._link_listened, self._tcp_listened = Listened(self._pub_link), Listened(self._pub_tcp)
-        self.create_subscription(Float64MultiArray, 'motor_torques', self._on_torques, 10)
+        self.create_subscription(Float64MultiArray, 'motor_torques', self._on_torques, 10, raw=True)
         self.create_subscription(WrenchStamped, 'disturbance', self._on_disturbance, 10)
         self.create_service(Trigger, '~/tare_ft', self._on_tare)
 
@@ -318,33 +318,18 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ messages
     def _make_messages(self):
-        # Reused messages; the JointState arrays are array.array buffers written in place through
-        # numpy views each period (no per-period lists: rclpy copies an array.array field by memcpy)
-        self._msg_joint = JointState()
-        self._msg_joint.name = list(JOINT_NAMES)
-        self._msg_link = JointState()
-        self._msg_link.name = list(JOINT_NAMES)
-        self._joint_views = self._attach_arrays(self._msg_joint, ('position', 'velocity', 'effort'))
-        self._link_views = self._attach_arrays(self._msg_link, ('position', 'velocity'))
-        self._msg_wrench = WrenchStamped()
-        self._msg_wrench.header.frame_id = SENSOR_FRAME
-        self._wrench_force, self._wrench_torque = self._msg_wrench.wrench.force, self._msg_wrench.wrench.torque
-        self._msg_tcp = PoseStamped()
-        self._msg_tcp.header.frame_id = BASE_FRAME
-        self._msg_clock = ClockMsg()
+        # The loop's messages are written as CDR by their fixed layouts (message_layouts: the same
+        # bytes as rclpy's serialization, a sixth of its cost); the joint arrays are filled in place
+        self._layout_joint = message_layouts.joint_state(JOINT_NAMES)
+        self._layout_link = message_layouts.joint_state(JOINT_NAMES, fields=('position', 'velocity'))
+        self._layout_wrench = message_layouts.wrench_stamped(SENSOR_FRAME)
+        self._layout_tcp = message_layouts.pose_stamped(BASE_FRAME)
+        self._layout_clock = message_layouts.clock()
+        self._layout_torques = message_layouts.float64_array(N_JOINTS)
+        self._torque_slot = self._layout_torques.slices['data']
+        self._joint_arrays = [np.zeros(N_JOINTS) for _ in range(3)]
+        self._link_arrays = [np.zeros(N_JOINTS) for _ in range(2)]
         self._msg_rtf = Float64()
-        # one stamp object for every message of a period: publish_state writes it once
-        for msg in (self._msg_joint, self._msg_link, self._msg_wrench, self._msg_tcp):
-            msg.header.stamp = self._msg_clock.clock
-
-    @staticmethod
-    def _attach_arrays(msg, fields):
-        views = []
-        for field in fields:
-            buffer = array.array('d', bytes(8 * N_JOINTS))
-            setattr(msg, field, buffer)
-            views.append(np.frombuffer(getattr(msg, field), dtype=float))
-        return views
 
     def _clock_decimation(self, clock_period):
         """Control periods per /clock message (>= 1)."""
@@ -367,27 +352,24 @@ class SimNode(Node):
         benchmarks/bench_all.py)."""
         p = self.physics
         steps = p.steps
-        stamp = self._msg_clock.clock          # the stamp of every message (_make_messages)
-        stamp.sec, stamp.nanosec = divmod(steps * self._period_ns, 1_000_000_000)
+        stamp = divmod(steps * self._period_ns, 1_000_000_000)     # (sec, nanosec) of every message
         if steps % self._clock_every == 0:
-            self._pub_clock.publish(self._msg_clock)
+            self._pub_clock.publish(self._layout_clock.encode(stamp))
         # the wrench before the joint state: a controller stepping on joint_states then acts on the
         # F/T reading of the same period, not of the one before
         sensors = p.sensors                    # what the robot measures (lwr_sim.sensors)
-        f, m = self._wrench_force, self._wrench_torque
-        f.x, f.y, f.z, m.x, m.y, m.z = sensors.wrench.tolist()
-        self._pub_wrench.publish(self._msg_wrench)
-        position, velocity, effort = self._joint_views
+        self._pub_wrench.publish(self._layout_wrench.encode(stamp, sensors.wrench.tolist()))
+        position, velocity, effort = self._joint_arrays
         sensors.fill_motor_state(position, velocity, effort)
-        self._pub_joint.publish(self._msg_joint)
+        self._pub_joint.publish(self._layout_joint.encode(stamp, position.tolist(), velocity.tolist(),
+                                                          effort.tolist()))
         if self._link_listened():
-            p.fill_link_state(*self._link_views)
-            self._pub_link.publish(self._msg_link)
+            position, velocity = self._link_arrays
+            p.fill_link_state(position, velocity)
+            self._pub_link.publish(self._layout_link.encode(stamp, position.tolist(), velocity.tolist()))
         if self._tcp_listened():
-            ps = self._msg_tcp
             position, quat = p.tcp_pose()
-            fill_pose(ps, position.tolist(), quat.tolist())
-            self._pub_tcp.publish(ps)
+            self._pub_tcp.publish(self._layout_tcp.encode(stamp, position.tolist() + quat.tolist()))
         self._last_publish_wall = time.monotonic()
 
     # ------------------------------------------------------------------ stepping
@@ -472,7 +454,14 @@ class SimNode(Node):
 
     def _on_torques(self, msg):
         try:
-            data = msg.data
+            # the serialized message (a raw subscription): the loop's layout read directly, any
+            # other (other lengths, a layout dimension) by rclpy; a message object (tests) as it is
+            if isinstance(msg, bytes):
+                values = self._layout_torques.decode(msg)
+                data = (values[self._torque_slot] if values is not None
+                        else deserialize_message(msg, Float64MultiArray).data)
+            else:
+                data = msg.data
             if len(data) == 0:
                 self.rejected_commands += 1
                 return self._reject('motor_torques', 'empty')

@@ -377,7 +377,7 @@ def test_bad_input_is_refused_and_the_robot_keeps_still(ros_context):
         # the same bits as the last one recorded or, when the run stopped between the simulator's
         # callback and the recorder's (lock-step: which of the two runs first is the executor's
         # choice), as the controller's last published one
-        published = np.array(system.controller._torque_msg.data)
+        published = system.controller._published_torques
         assert any(np.array_equal(system.sim.command, candidate) for candidate in (tau[-1], published))
     finally:
         system.close()
