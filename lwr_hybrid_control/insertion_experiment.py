@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lwr_hybrid_control.scenario import Scenario
+
 # --- the scene (simulator parameters, config/sim.yaml for their meaning)
 HOLE_POSE = (-0.55, 0.0, 0.3, 0.0, 0.0, 0.0)     # entry centre, hole axis = +z (out of the hole)
 HOLE_DEPTH = 0.03
@@ -136,14 +138,12 @@ def _quaternion(rpy):
 
 # ------------------------------------------------------------------------------------ insertion
 @dataclasses.dataclass(frozen=True)
-class Insertion:
+class Insertion(Scenario):
     """The insertion as the experiment runner lists, runs and reports it (experiment.EXPERIMENTS)."""
     name: str = 'insertion'
     title: str = ('Fig. 1: peg-in-hole, s = [1,1,0,1,1,0] on the hole axis, zero wrench goals, '
                   f'{MISALIGNMENT[0] * 1e3:g} mm off and {math.degrees(TILT):.0f} deg tilted at the start')
     duration: float = DURATION
-    is_force: bool = False
-    filtered_axis: int = None
 
     def run(self, context, output_dir=None, progress=None):
         return run_insertion(context, output_dir, progress)
@@ -284,14 +284,12 @@ def forbidden_goal(reference_position, reference_rotation, d, angle=INVARIANCE_A
 
 
 @dataclasses.dataclass(frozen=True)
-class Invariance:
+class Invariance(Scenario):
     """The invariance comparison as the experiment runner lists, runs and reports it."""
     name: str = 'invariance'
     title: str = ("Sec. III-C: a forbidden rotation T'_5 about Σ_c's force-controlled y axis, Σ_c d along x "
                   'from the TCP: kinestatic filter vs selection matrix (Eqs. 24-25)')
     duration: float = INVARIANCE_DURATION * len(INVARIANCE_DISTANCES) * len(TASK_FILTERS)
-    is_force: bool = False
-    filtered_axis: int = None
 
     def run(self, context, output_dir=None, progress=None):
         return run_invariance(context, output_dir, progress)

@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lwr_hybrid_control.scenario import Scenario
+
 FORCE = 10.0                                        # N
 PLATE = (-0.31, 0.0, 0.66, 0.0, 0.0, 0.0)           # the force-z experiment's table
 STIFFNESS = [1500.0, 1500.0, 500.0, 200.0, 200.0, 200.0]    # Table II, force along z
@@ -83,14 +85,12 @@ def _phase_window(name):
 
 
 @dataclasses.dataclass(frozen=True)
-class Transitions:
+class Transitions(Scenario):
     """The scenario as the experiment runner lists, runs and reports it (experiment.EXPERIMENTS)."""
     name: str = 'transitions'
     title: str = ('a user\'s task: touch, force<->motion switches in contact, stiffness and damping '
                   'changes, lift-off, a goal out of reach')
     duration: float = DURATION
-    is_force: bool = False
-    filtered_axis: int = None
 
     def run(self, context, output_dir=None, progress=None):
         return run(context, output_dir, progress)
