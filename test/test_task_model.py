@@ -329,3 +329,66 @@ def test_a_switch_to_the_screw_while_pressing_is_a_hand_over():
     # the scenario's own ripple (the measured wrench and theta oscillate) before the switch, and
     # at the switch no more than it
     assert steps[599:602].max() <= 1.5 * steps[400:598].max(), (steps[599:602], steps[400:598].max())
+
+
+# ------------------------------------------------------------------ the selection matrix, a screw
+@pytest.mark.parametrize('d', [0.0, 0.2, -0.35])
+def test_the_selection_matrix_filter_of_a_screw_is_the_euclidean_projector_and_not_invariant(d):
+    """task_filter 'selection_matrix' with a general task model (the screw): at the reference
+    point (d = 0, K = I) it is the kinestatic filter; with Σ_c d along x from it, its P_B is the
+    Euclidean projector onto span(K B) of Eqs. 22-23 (symmetric, idempotent, K B passes), and a
+    twist the task forbids, K n with n ⊥ B (the kinestatic filter's kernel, Eq. 19), comes through
+    in proportion to d (Eq. 25's counterpart): not invariant, where the kinestatic filter gives 0."""
+    task = TaskModel.from_twists(SCREW)
+    p_ref, R_ref = np.array([-0.4, 0.0, 0.7]), spatial.exp3([np.pi, 0.0, 0.0])
+    o_c = p_ref + [d, 0.0, 0.0]
+    kinestatic = kin.KinestaticFilter(None, o_c, np.eye(3), 1.0, task=task)
+    selection = kin.SelectionMatrixFilter(None, o_c, np.eye(3), 1.0, task=task)
+    for f in (kinestatic, selection):
+        f.set_reference(p_ref, R_ref)
+    K = kin.twist_transform(np.eye(3), o_c - p_ref)
+    KB = K @ task.B
+    P = selection.P_B_base
+    bound = projector_error(KB, I6) * cond(K) ** 2 + product_error(K, task.B)
+    assert_close(P, P.T, bound, 'symmetric')
+    assert_close(P @ P, P, bound + product_error(P, P), 'idempotent')
+    assert_close(P @ KB, KB, bound * norm(KB) + product_error(P, KB), 'K B passes')
+    assert_close(kinestatic.P_B_base @ KB, KB, bound * norm(KB) + product_error(kinestatic.P_B_base, KB),
+                 'K B passes the kinestatic filter too')
+    # the forbidden twists: K times the complement of B (Euclidean in pseudo units: metric I)
+    n = np.linalg.svd(task.B.T)[2][task.B.shape[1]:].T          # 6 x 5, orthonormal, Bᵀ n = 0
+    forbidden = K @ n
+    assert_close(kinestatic.P_B_base @ forbidden, np.zeros_like(forbidden),
+                 bound * norm(forbidden) + product_error(kinestatic.P_B_base, forbidden), 'kinestatic: nothing')
+    leak = float(np.abs(selection.P_B_base @ forbidden).max())
+    if d == 0.0:
+        assert_close(selection.P_B_base, kinestatic.P_B_base, bound, 'K = I: the same filter')
+    else:
+        # the lever arm d turns rotations about y, z into translations the screw's axis sees
+        assert leak > 0.5 * abs(d), leak
+
+
+def test_the_controller_filters_a_screw_task_by_the_chosen_filter():
+    """The controller with task_twists = the screw, Σ_c 0.2 m along the TCP's x at the task start
+    and task_filter 'kinestatic' or 'selection_matrix': it builds that filter, its consistent goal
+    is that filter's (Eq. 14) for a goal turned 0.1 rad about Σ_c's y, and the two differ (the
+    selection matrix's lever-arm leak above); both step without a fault."""
+    robot = RobotModel()
+    theta = START_POSTURE + robot.gravity(START_POSTURE) / robot.K
+    filtered = {}
+    for name in ('kinestatic', 'selection_matrix'):
+        controller = HybridController(robot, ControllerConfig(
+            task_twists=SCREW, task_filter=name, compliant_frame=[0.2, 0.0, 0.0, 0.0, 0.0, 0.0]))
+        controller.step(theta, np.zeros(7), 0.0)
+        f = controller.kinestatic_filter
+        assert type(f) is kin.task_filter_class(name)
+        p0, R0 = controller.tcp_position.copy(), controller.tcp_rotation.copy()
+        turned = R0 @ spatial.exp3([0.0, 0.1, 0.0])
+        controller.set_goal_pose(p0, spatial.matrix_to_quaternion(turned))
+        p, R = f.filter_pose(p0, turned)
+        assert_close(controller.filtered_goal_position, p, 64 * EPS * norm(p), f'{name}: its filter')
+        filtered[name] = p
+        controller.step(theta, np.zeros(7), 1e-3)
+        assert controller.fault_count == 0
+    # 0.2 mm apart here; the rounding of either is ~1e-15 m
+    assert np.linalg.norm(filtered['kinestatic'] - filtered['selection_matrix']) > 1e-5, filtered
