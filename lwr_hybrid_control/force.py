@@ -138,9 +138,11 @@ class ForceController:
             if self.anti_windup:                                    # Sec. IV-B, as printed:
                 # Δf^Int > val_max ∧ Δf > 0, or Δf^Int < −val_max ∧ Δf < 0  <=>  |Δf^Int| > val_max
                 # and Δf^Int Δf > 0 (val_max >= 0); Δf ← 0 there
-                beyond = np.abs(integral) > self.integral_limit
-                if beyond.any():
-                    delta_used[beyond & (integral * delta_f > 0.0)] = 0.0
+                # (on plain floats: the same comparisons and products; numpy's any() alone cost more)
+                errors = delta_f.tolist()
+                for i, (value, limit) in enumerate(zip(integral.tolist(), self.integral_limit.tolist())):
+                    if abs(value) > limit and value * errors[i] > 0.0:
+                        delta_used[i] = 0.0
             filtered = self._p_filter.update(delta_used, dt)        # K_p LP(Δf), masked
             if p_unfiltered is not None:
                 np.copyto(filtered, delta_used, where=p_unfiltered)

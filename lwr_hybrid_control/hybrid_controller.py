@@ -49,8 +49,8 @@ from . import resources, spatial
 from .approach import ApproachBound
 from .force import ForceController
 from .goal_stream import GoalStream
-from .impedance import (cartesian_inertia, factorized_damping, impedance_torque, joint_limit_torque,
-                        nullspace_torque, pose_error)
+from .impedance import (cartesian_inertia, factorized_damping, impedance_wrench, joint_limit_torque,
+                        nullspace_parts, pose_error)
 from .impedance_ramp import Ramp, TaskImpedance, preload_shift
 from .joint_elasticity import joint_stiffness_problem
 from .kinestatic import LENGTH_SCALE_RANGE, TASK_FILTERS, task_filter_class, validate_selection_vector
@@ -351,6 +351,12 @@ def _force_coordinates(task_filter):
     return getattr(task_filter, 'force_coordinates', None)
 
 
+try:  # the clip ufunc behind np.clip, without its Python-level argument handling (0.5 instead of 2 µs)
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - other numpy layouts
+    _clip = np.clip
+
+
 def _cross(a, b):
     """a x b of two 3-vectors (plain floats: cheaper than np.cross for one pair)."""
     a0, a1, a2 = a.tolist()
@@ -445,8 +451,7 @@ class HybridController:
         self.desired_wrench = np.zeros(6)           # F_d: w_a rate-limited, Σ_c
         self.measured_wrench_compliant = np.zeros(6)
         self.ft_stale = True
-        self.tau_ic = np.zeros(robot.n)
-        self.tau_fc = np.zeros(robot.n)
+        self._torque_parts = None                   # what τ_ic, τ_fc are made of (last period)
         self.tau = np.zeros(robot.n)
 
     # ------------------------------------------------------------------ configuration
@@ -1218,7 +1223,7 @@ class HybridController:
             w_tcp = self._R_c.dot(w_c.reshape(2, 3).T).T.ravel()
         if self._force_about_origin:
             w_tcp[3:] += _cross(self._o_c - p, w_tcp[:3])             # moment moved o_c -> TCP
-        tau_fc = J.T.dot(w_tcp)                                         # Eq. 9
+        # τ_fc = Jᵀ w_tcp (Eq. 9): summed with the impedance's wrenches below, one Jᵀ product
 
         # (3) impedance, Eq. 5-6, D_x from ζ and Λ(q̄) every period, nullspace posture task
         M_inv = robot.M_inv
@@ -1234,32 +1239,61 @@ class HybridController:
         tau_ff = (feed.torque(x_dot_d, dt, J, M_inv, Lambda,
                               None if release is None else (release.leaving_t, release.leaving_r))
                   if feed.enabled else None)
-        tau_ic = impedance_torque(J, x_tilde, x_dot, impedance.stiffness, D_x, g, x_dot_d)   # Eq. 5
-        if tau_ff is not None:
-            tau_ic += tau_ff
+        # Eq. 5 + 9 + the nullspace task: τ = g + τ₀ + Jᵀ (w_tcp − K_x x̃ − D_x (ẋ − ẋ_d) − J̄ᵀ τ₀)
+        # (+ τ_ff), one Jᵀ product of the summed wrenches instead of one per term (rounding only:
+        # a few eps of the terms' magnitudes); τ_ic and τ_fc on demand (properties)
+        spring = impedance_wrench(x_tilde, x_dot, impedance.stiffness, D_x, x_dot_d)   # Eq. 5's bracket
+        wrench = w_tcp - spring
+        tau_0 = w_ns = None
         if self._nullspace_active:
             # between the margins the repulsion is exactly zero: not computed (floats: cheaper)
             tau_limits = (joint_limit_torque(q_bar, self._jl_lower, self._jl_upper, self._k_jl)
                           if self._limits_active and not _within(q_bar.tolist(), self._jl_bounds) else None)
-            tau_ic += nullspace_torque(J, None, Lambda, q_bar, self._posture, theta_dot,
-                                       self._k_ns, self._d_ns, M_inv=M_inv, tau_extra=tau_limits)
+            tau_0, w_ns = nullspace_parts(J, Lambda, M_inv, q_bar, self._posture, theta_dot,
+                                          self._k_ns, self._d_ns, tau_limits)
+            wrench -= w_ns
+        tau = J.T.dot(wrench)
+        tau += g
+        if tau_0 is not None:
+            tau += tau_0
+        if tau_ff is not None:
+            tau += tau_ff
 
         # (5) Eq. 10, at most max_torque_step from the last period's torque, clipped, finite
-        tau = tau_ic + tau_fc
         if not math.isfinite(tau.dot(tau)):
             return self._fallback('non-finite torque')
         last, bound = self._last_tau, self._torque_step
         if bound > 0.0 and last is not None:
-            np.minimum(tau, last + bound, out=tau)
-            np.maximum(tau, last - bound, out=tau)
-        limits = self._torque_limits
-        np.minimum(tau, limits, out=tau)
-        np.maximum(tau, self._torque_limits_negative, out=tau)
-        self.tau_ic, self.tau_fc, self.tau = tau_ic, tau_fc, tau
+            _clip(tau, last - bound, last + bound, out=tau)        # = max(min(τ, hi), lo): lo < hi
+        _clip(tau, self._torque_limits_negative, self._torque_limits, out=tau)
+        self._torque_parts = (J, g, w_tcp, spring, tau_ff, tau_0, w_ns)
+        self.tau = tau
         self._last_tau = tau
         return tau.copy()
 
     # ------------------------------------------------------------------ outputs for the node
+    @property
+    def tau_ic(self):
+        """τ_ic of the last period (Eq. 5, + the inertia feed-forward and the nullspace task),
+        before the clipping of Eq. 10; zeros before the first period."""
+        parts = self._torque_parts
+        if parts is None:
+            return np.zeros(self.robot.n)
+        J, g, _, spring, tau_ff, tau_0, w_ns = parts
+        tau_ic = g - J.T.dot(spring)
+        if tau_ff is not None:
+            tau_ic += tau_ff
+        if tau_0 is not None:
+            tau_ic += tau_0 - J.T.dot(w_ns)
+        return tau_ic
+
+    @property
+    def tau_fc(self):
+        """τ_fc = Jᵀ w_fc of the last period (Eq. 9, the force law's output at the TCP); zeros
+        before the first period."""
+        parts = self._torque_parts
+        return np.zeros(self.robot.n) if parts is None else parts[0].T.dot(parts[2])
+
     @property
     def filtered_goal(self):
         """The consistent goal pose (Eq. 14): (position, quaternion [x, y, z, w]), base frame."""

@@ -99,11 +99,17 @@ def impedance_torque(J, x_tilde, x_dot, K_x, D_x, g, x_dot_desired=None):
     torque vector (n entries) and cannot be added to a Cartesian wrench. It is added in joint
     space, as in [17]. ``K_x``/``D_x`` are 6x6 matrices or, for ``K_x``, its diagonal (6,).
     """
+    return g - J.T.dot(impedance_wrench(x_tilde, x_dot, K_x, D_x, x_dot_desired))
+
+
+def impedance_wrench(x_tilde, x_dot, K_x, D_x, x_dot_desired=None):
+    """K_x x̃ + D_x (ẋ − ẋ_d), the bracket of Eq. 5 (6, base axes): τ_ic = g − Jᵀ · this (see
+    :func:`impedance_torque`; the controller's period multiplies the sum of its wrenches by Jᵀ once)."""
     K_x = np.asarray(K_x)
     spring = K_x * x_tilde if K_x.ndim == 1 else K_x.dot(x_tilde)
     velocity = x_dot if x_dot_desired is None else x_dot - x_dot_desired
     spring += D_x.dot(velocity)
-    return g - J.T.dot(spring)
+    return spring
 
 
 def joint_limit_torque(q, lower, upper, gain):
@@ -127,11 +133,19 @@ def nullspace_torque(J, M, Lambda, q, q_nullspace, dq, k_ns, d_ns, M_inv=None, t
     ``tau_extra`` (n,) is a further joint torque of the nullspace task projected with the same
     projector (the joint-limit repulsion of :func:`joint_limit_torque`).
     """
+    if M_inv is None:
+        M_inv = np.linalg.inv(M)
+    tau_0, wrench = nullspace_parts(J, Lambda, M_inv, q, q_nullspace, dq, k_ns, d_ns, tau_extra)
+    return tau_0 - J.T.dot(wrench)
+
+
+def nullspace_parts(J, Lambda, M_inv, q, q_nullspace, dq, k_ns, d_ns, tau_extra=None):
+    """(τ₀, J̄ᵀ τ₀) of :func:`nullspace_torque`, whose torque is τ₀ − Jᵀ (J̄ᵀ τ₀): the joint torque
+    of the posture task and the wrench Λ J M⁻¹ τ₀ its projection removes (the controller's
+    period multiplies the sum of its wrenches by Jᵀ once)."""
     tau_0 = -k_ns * (q - q_nullspace)
     tau_0 -= d_ns * dq
     if tau_extra is not None:
         tau_0 += tau_extra
-    if M_inv is None:
-        M_inv = np.linalg.inv(M)
-    # Jᵀ J̄ᵀ τ₀ = Jᵀ Λ J M⁻¹ τ₀, evaluated right to left (matrix-vector products only)
-    return tau_0 - J.T.dot(Lambda.dot(J.dot(M_inv.dot(tau_0))))
+    # J̄ᵀ τ₀ = Λ J M⁻¹ τ₀, evaluated right to left (matrix-vector products only)
+    return tau_0, Lambda.dot(J.dot(M_inv.dot(tau_0)))

@@ -63,8 +63,9 @@ class LowPass:
         if dt != self._dt:                    # one exp per change of dt (constant at 1 kHz)
             self._dt = dt
             self._a = 1.0 - math.exp(-2.0 * math.pi * self._cutoff * dt) if dt > 0.0 else 0.0
+            self._gain = np.array(self._a)    # a 0-d array: the same float64, no scalar conversion per call
         change = self._change
         np.subtract(x, y, out=change)
-        change *= self._a
+        change *= self._gain
         y += change
         return y

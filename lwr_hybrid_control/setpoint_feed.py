@@ -76,6 +76,8 @@ class SetpointFeed:
             return None
         rate = self._rate
         last = self._last_feed
+        if feed is None and last is None and not self._accelerating:
+            return None                         # at rest: what the branches below would conclude
         if feed is None:
             self._last_feed = None
             rate[:] = 0.0
@@ -91,7 +93,7 @@ class SetpointFeed:
             P_t, P_r = released
             rate[:3] -= P_t.dot(rate[:3])
             rate[3:] -= P_r.dot(rate[3:])
-        if not (self._accelerating or rate.any()):
+        if not (self._accelerating or np.count_nonzero(rate)):      # (ndarray.any: 4x the cost)
             return None
         r0, r1, r2, r3, r4, r5 = rate.tolist()          # the norms on plain floats (hot path)
         size = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
