@@ -144,8 +144,10 @@ class ForceController:
                     if abs(value) > limit and value * errors[i] > 0.0:
                         delta_used[i] = 0.0
             filtered = self._p_filter.update(delta_used, dt)        # K_p LP(Δf), masked
-            if p_unfiltered is not None:
-                np.copyto(filtered, delta_used, where=p_unfiltered)
+            if p_unfiltered is not None:                            # (np.copyto's dispatch: 2x this)
+                for i, bypass in enumerate(p_unfiltered.tolist()):
+                    if bypass:
+                        filtered[i] = delta_used[i]
             p_term = self.kp * filtered
             p_term *= self._mask_float
 
@@ -171,7 +173,12 @@ class ForceController:
             decay_key = (dt, self.fade_time)
             if decay_key != self._decay_key:                        # constant at a steady rate
                 decay = math.exp(-dt / self.fade_time) if self.fade_time > 0.0 else 0.0
-                self._decay = np.where(mask, 1.0, decay)
+                if self._decay_key is None:                         # a new mask (or a reset)
+                    self._decay = np.where(mask, 1.0, decay)
+                    self._free_axes = np.flatnonzero(~mask).tolist()
+                else:                                               # dt changed (a clock's jitter)
+                    for i in self._free_axes:
+                        self._decay[i] = decay
                 self._decay_key = decay_key
             integral *= self._decay
 

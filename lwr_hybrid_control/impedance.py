@@ -6,6 +6,8 @@ damping, ``x_tilde`` the pose error of Eq. 6, ``g`` the gravity torque. The null
 repulsion from the joint limits (:func:`joint_limit_torque`). All functions are plain
 numpy on their arguments (no state) so that each equation can be tested on its own.
 """
+import threading
+
 import numpy as np
 import pinocchio as pin
 
@@ -16,6 +18,21 @@ try:  # the LAPACK ufunc behind np.linalg.eigh, without its per-call checks (hal
         return _umath_linalg.eigh_lo(A, signature='d->dd')
 except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
     _eigh = np.linalg.eigh
+
+try:  # Eigen's SelfAdjointEigenSolver through eigenpy (pinocchio's binding library): 2/3 of LAPACK's cost
+    import eigenpy
+
+    _solvers = threading.local()          # one solver per thread: its results are views of its storage
+
+    def _eigh_views(A):
+        """(μ, V) of a symmetric A, as views into this thread's solver (valid until its next call)."""
+        solver = getattr(_solvers, 'solver', None)
+        if solver is None:
+            solver = _solvers.solver = eigenpy.SelfAdjointEigenSolver(A.shape[0])
+        solver.compute(A)
+        return solver.eigenvalues(), solver.eigenvectors()
+except (ImportError, AttributeError):  # pragma: no cover - pinocchio without eigenpy's solvers
+    _eigh_views = _eigh
 
 #: Floor on the eigenvalues of Λ⁻¹ = J M⁻¹ Jᵀ (1/kg, 1/(kg m²)): caps Λ at 1/floor = 1000 near
 #: singular configurations, where the exact Λ diverges along the lost direction.
@@ -51,8 +68,8 @@ def cartesian_inertia(J, M_inv, eigenvalue_floor=LAMBDA_INV_EIGENVALUE_FLOOR):
     is exact, near them Λ stays bounded instead of diverging.
     """
     Lambda_inv = J.dot(M_inv).dot(J.T)      # ndarray.dot: the same BLAS products as @, less overhead
-    mu, V = _eigh(Lambda_inv)
-    np.maximum(mu, eigenvalue_floor, out=mu)
+    mu, V = _eigh_views(Lambda_inv)        # (used before the next call: views of the solver)
+    mu = np.maximum(mu, eigenvalue_floor)   # (a new array: the solver's are read-only)
     np.sqrt(mu, out=mu)
     A = (V / mu).dot(V.T)
     return A.dot(A), A

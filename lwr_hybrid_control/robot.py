@@ -185,10 +185,11 @@ class RobotModel:
         ``R_sensor`` follows from the TCP pose by a constant transform.
         """
         model, data = self.model, self.data
-        pin.computeJointJacobians(model, data, q)          # forward kinematics + joint Jacobians
+        # M(q) into data.M; in the WORLD convention CRBA's forward pass is computeJointJacobians'
+        # (the joints' placements data.oMi and Jacobians data.J, bit for bit): one pass less
+        pin.crba(model, data, q, pin.Convention.WORLD)
         self._T_tcp[:] = pin.updateFramePlacement(model, data, self._tcp_id).homogeneous
         self.J = pin.getFrameJacobian(model, data, self._tcp_id, pin.LOCAL_WORLD_ALIGNED)
-        pin.crba(model, data, q)                            # M(q) into data.M
         pin.cholesky.decompose(model, data)                 # M = U D Uᵀ
         self.M_inv = pin.cholesky.computeMinv(model, data)
         if not gravity_is_current:
