@@ -1097,7 +1097,9 @@ class HybridController:
         robot = self.robot
         # on plain floats: two dozen 3-vector operations that numpy's call overhead dominates
         fx, fy, fz, mx, my, mz = self._measured_sensor.tolist()          # sensor axes
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = robot.R_sensor.tolist()
+        R_tcp = robot.R.tolist()
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = (R_tcp if robot.sensor_aligned
+                                                             else robot.R_sensor.tolist())
         if self._tool_weight_compensation:                            # a hanging tool reads its weight
             wx, wy, wz = self._tool_weight_list
             gx, gy, gz = r00 * wx + r10 * wy + r20 * wz, r01 * wx + r11 * wy + r21 * wz, r02 * wx + r12 * wy + r22 * wz
@@ -1106,7 +1108,14 @@ class HybridController:
             mx, my, mz = mx - (cy * gz - cz * gy), my - (cz * gx - cx * gz), mz - (cx * gy - cy * gx)
         Fx, Fy, Fz = r00 * fx + r01 * fy + r02 * fz, r10 * fx + r11 * fy + r12 * fz, r20 * fx + r21 * fy + r22 * fz
         Mx, My, Mz = r00 * mx + r01 * my + r02 * mz, r10 * mx + r11 * my + r12 * mz, r20 * mx + r21 * my + r22 * mz
-        ax, ay, az = (robot.p_sensor - self._o_c).tolist()             # base axes, about p_sensor
+        # the lever arm o_c -> sensor origin p + R t (robot.p_sensor), base axes
+        (t00, t01, t02), (t10, t11, t12), (t20, t21, t22) = R_tcp
+        tx, ty, tz = robot.sensor_offset
+        px, py, pz = robot.p.tolist()
+        ox, oy, oz = self._o_c.tolist()
+        ax = px + (t00 * tx + t01 * ty + t02 * tz) - ox
+        ay = py + (t10 * tx + t11 * ty + t12 * tz) - oy
+        az = pz + (t20 * tx + t21 * ty + t22 * tz) - oz
         F = np.array((Fx, Fy, Fz, Mx + (ay * Fz - az * Fy), My + (az * Fx - ax * Fz), Mz + (ax * Fy - ay * Fx)))
         if not self._compliant_is_base:                               # moment about o_c, Σ_c axes
             F = self._R_c.T.dot(F.reshape(2, 3).T).T.ravel()

@@ -122,6 +122,8 @@ class RobotModel:
             self._R_tcp_sensor = np.array(sensor_in_tcp.rotation)
             self._p_tcp_sensor = np.array(sensor_in_tcp.translation)
             self._sensor_aligned = bool(np.array_equal(self._R_tcp_sensor, np.eye(3)))
+            self.sensor_aligned = self._sensor_aligned          # the sensor's axes are the TCP's
+            self.sensor_offset = tuple(self._p_tcp_sensor.tolist())   # TCP -> sensor origin, TCP axes
         else:
             raise ValueError(f'{tcp_frame!r} and {sensor_frame!r} must be on the same body')
 
