@@ -571,6 +571,7 @@ class HybridController:
         self._velocity_filter.set_cutoff(config.velocity_filter_cutoff)
         self._wrench_rate = config.max_wrench_rate
         self._torque_step = config.max_torque_step
+        self._torque_step_bound = np.array(config.max_torque_step)   # 0-d: no scalar conversion per call
         self._tool_weight_compensation = config.tool_weight_compensation
         if self._approach is None:
             self._approach = ApproachBound(config.max_approach_speed, config.approach_contact_force)
@@ -1236,7 +1237,8 @@ class HybridController:
 
         # (3) impedance, Eq. 5-6, D_x from ζ and Λ(q̄) every period, nullspace posture task
         M_inv = robot.M_inv
-        Lambda, Lambda_sqrt = cartesian_inertia(J, M_inv)
+        J_M_inv = J.dot(M_inv)                  # for Λ and the nullspace projection
+        Lambda, Lambda_sqrt = cartesian_inertia(J, M_inv, J_M_inv=J_M_inv)
         impedance = self._impedance
         D_x = factorized_damping(Lambda_sqrt, impedance.damping_factor)
         x_tilde = pose_error(p, R, self.setpoint_position, self.setpoint_rotation)   # Eq. 6
@@ -1259,7 +1261,7 @@ class HybridController:
             tau_limits = (joint_limit_torque(q_bar, self._jl_lower, self._jl_upper, self._k_jl)
                           if self._limits_active and not _within(q_bar.tolist(), self._jl_bounds) else None)
             tau_0, w_ns = nullspace_parts(J, Lambda, M_inv, q_bar, self._posture, theta_dot,
-                                          self._k_ns, self._d_ns, tau_limits)
+                                          self._k_ns, self._d_ns, tau_limits, J_M_inv)
             wrench -= w_ns
         tau = J.T.dot(wrench)
         tau += g
@@ -1273,6 +1275,7 @@ class HybridController:
             return self._fallback('non-finite torque')
         last, bound = self._last_tau, self._torque_step
         if bound > 0.0 and last is not None:
+            bound = self._torque_step_bound
             _clip(tau, last - bound, last + bound, out=tau)        # = max(min(τ, hi), lo): lo < hi
         _clip(tau, self._torque_limits_negative, self._torque_limits, out=tau)
         self._torque_parts = (J, g, w_tcp, spring, tau_ff, tau_0, w_ns)

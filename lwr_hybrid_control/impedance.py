@@ -59,15 +59,18 @@ def matrix_sqrt_spd(A):
     return (V * np.sqrt(np.maximum(eigenvalues, 0.0))) @ V.T
 
 
-def cartesian_inertia(J, M_inv, eigenvalue_floor=LAMBDA_INV_EIGENVALUE_FLOOR):
+def cartesian_inertia(J, M_inv, eigenvalue_floor=LAMBDA_INV_EIGENVALUE_FLOOR, J_M_inv=None):
     """(Λ, Λ^½) with Λ = (J M⁻¹ Jᵀ)⁻¹, guarded near singularities.
 
     One eigen decomposition of Λ⁻¹ = V diag(μ) Vᵀ gives both Λ = V diag(1/μ) Vᵀ and its
     symmetric root A = V diag(1/√μ) Vᵀ (needed by :func:`damping_design`). Eigenvalues below
     ``eigenvalue_floor`` are raised to it (a damped inverse): away from singularities the result
-    is exact, near them Λ stays bounded instead of diverging.
+    is exact, near them Λ stays bounded instead of diverging. ``J_M_inv``: J M⁻¹ when already
+    known (the controller's period reuses it in the nullspace projection).
     """
-    Lambda_inv = J.dot(M_inv).dot(J.T)      # ndarray.dot: the same BLAS products as @, less overhead
+    if J_M_inv is None:
+        J_M_inv = J.dot(M_inv)              # ndarray.dot: the same BLAS products as @, less overhead
+    Lambda_inv = J_M_inv.dot(J.T)
     mu, V = _eigh_views(Lambda_inv)        # (used before the next call: views of the solver)
     mu = np.maximum(mu, eigenvalue_floor)   # (a new array: the solver's are read-only)
     np.sqrt(mu, out=mu)
@@ -156,13 +159,16 @@ def nullspace_torque(J, M, Lambda, q, q_nullspace, dq, k_ns, d_ns, M_inv=None, t
     return tau_0 - J.T.dot(wrench)
 
 
-def nullspace_parts(J, Lambda, M_inv, q, q_nullspace, dq, k_ns, d_ns, tau_extra=None):
+def nullspace_parts(J, Lambda, M_inv, q, q_nullspace, dq, k_ns, d_ns, tau_extra=None, J_M_inv=None):
     """(τ₀, J̄ᵀ τ₀) of :func:`nullspace_torque`, whose torque is τ₀ − Jᵀ (J̄ᵀ τ₀): the joint torque
     of the posture task and the wrench Λ J M⁻¹ τ₀ its projection removes (the controller's
-    period multiplies the sum of its wrenches by Jᵀ once)."""
+    period multiplies the sum of its wrenches by Jᵀ once). ``J_M_inv``: J M⁻¹ when already known
+    ((J M⁻¹) τ₀ instead of J (M⁻¹ τ₀): one product less, rounding only)."""
     tau_0 = -k_ns * (q - q_nullspace)
     tau_0 -= d_ns * dq
     if tau_extra is not None:
         tau_0 += tau_extra
     # J̄ᵀ τ₀ = Λ J M⁻¹ τ₀, evaluated right to left (matrix-vector products only)
+    if J_M_inv is not None:
+        return tau_0, Lambda.dot(J_M_inv.dot(tau_0))
     return tau_0, Lambda.dot(J.dot(M_inv.dot(tau_0)))
