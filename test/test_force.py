@@ -233,3 +233,47 @@ def test_p_path_bypass_follows_the_input_and_hands_over_without_a_jump():
     force.step(wrench(10.0), wrench(10.0), Z, DT)                 # and filters from there on
     a = 1.0 - np.exp(-2.0 * np.pi * 20.0 * DT)
     assert force.p_term[2] == pytest.approx(0.5 * -7.0 * (1.0 - a), rel=8 * EPS)
+
+
+def _reference_step(state, kp, ki, limit, fade_time, measured, desired, mask, dt, a, p_unfiltered):
+    """Eq. 7-9 with the anti-windup rule and the fade, written out plainly (numpy, no caches):
+    the law the cached steady path of ForceController.step must reproduce bit for bit."""
+    integral, y = state
+    delta_f = measured - desired
+    delta_used = delta_f * mask
+    beyond = (np.abs(integral) > limit) & (integral * delta_f > 0.0)
+    delta_used[beyond] = 0.0
+    y = y + (delta_used - y) * a
+    y[p_unfiltered] = delta_used[p_unfiltered]
+    p_term = kp * y * mask
+    integral = integral + ki * (delta_used * dt)
+    integral = integral * np.where(mask > 0.0, 1.0, np.exp(-dt / fade_time))
+    return (integral, y), p_term + integral
+
+
+def test_steady_periods_with_a_jittering_clock_are_the_plain_law_bit_for_bit():
+    """The steady path's caches (the fade factor updated in place when only dt changes, the
+    anti-windup test and the P path's bypass on floats) change no bit of the law: a clock whose
+    period jitters by a few ns (dt changes every period), the anti-windup engaged on z, the
+    bypass on z for the first periods, a free axis that fades (fails when a stale fade factor is
+    kept across a change of dt: ~1e-9 N)."""
+    rng = np.random.default_rng(3)
+    kp, ki, limit = np.full(6, 0.4), np.full(6, 30.0), np.array([100.0, 100.0, 2.0, 10.0, 10.0, 10.0])
+    force = ForceController(kp, ki, limit, True, 0.2, p_cutoff=20.0)
+    mask = np.array([True, False, True, False, False, False])
+    force.step(wrench(0.0), wrench(10.0), Z, DT)                    # structure set: z only
+    force.step(wrench(0.0), wrench(10.0), mask, DT)                 # x enters: re-initialised
+    force.integral[1] = 0.7                                         # a free axis still fading
+    state = (force.integral.copy(), force._p_filter.output.copy())
+    for k in range(300):
+        dt = DT + 1e-9 * rng.standard_normal()                      # a clock's jitter
+        measured = wrench(3.0 * rng.standard_normal(), fx=rng.standard_normal())
+        desired = wrench(10.0, fx=0.5)
+        bypass = np.array([False, False, k < 50, False, False, False])
+        a = 1.0 - np.exp(-2.0 * np.pi * 20.0 * dt)
+        state, expected = _reference_step(state, kp, ki, limit, 0.2, measured, desired, mask.astype(float), dt,
+                                          a, bypass)
+        output = force.step(measured, desired, mask, dt, p_unfiltered=bypass)
+        assert np.array_equal(output, expected), (k, output - expected)
+    assert abs(force.integral[2]) > limit[2]                        # the anti-windup was engaged
+    assert 0.0 < force.integral[1] < 0.7 * np.exp(-250 * DT / 0.2)  # and the free axis faded

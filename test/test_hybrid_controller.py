@@ -841,3 +841,28 @@ def test_a_single_far_goal_gets_a_trapezoidal_speed_profile(robot):
     assert travelled[-1] == pytest.approx(0.3, abs=1e-12) and speeds[-1] == 0.0
     # 0.3 s up, 0.3 s down (0.18 m), 0.12 m at 0.6 m/s: at the goal after ~0.8 s
     assert 0.78 <= DT * (np.argmax(np.array(travelled) >= 0.3 - 1e-12) + 1) <= 0.82
+
+
+def test_torque_is_the_sum_of_the_impedance_and_force_torques(robot):
+    """τ (before Eq. 10's clipping, which does not act here) = τ_ic + τ_fc: the period multiplies
+    the sum of its wrenches (force law, spring and damper, the nullspace's J̄ᵀτ₀) by Jᵀ once,
+    τ_ic and τ_fc are each term's own product, computed on demand. They differ by the rounding
+    of the products, Jᵀ of the summed wrenches and of each (Higham 3.13), and of the sums
+    (fails when the force law's wrench is left out of the sum: 7.4 Nm; measured 4e-15 Nm)."""
+    theta = equilibrium(robot)
+    controller = make(robot, selection_vector=[0, 0, 1, 0, 0, 0], nullspace_stiffness=5.0)
+    run(controller, theta, 1, measured_world=[0, 0, 3.0, 0, 0, 0])
+    controller.set_goal_wrench([0, 0, 10.0, 0, 0, 0])
+    p0 = controller.tcp_position.copy()
+    controller.set_goal_pose(p0 + np.array([0.05, 0.0, 0.0]), controller.tcp_pose[1])
+    run(controller, theta + 0.01, 300, t0=DT, measured_world=[0, 0, 3.0, 0, 0, 0], theta_dot=np.full(7, 0.05))
+    J, g, w_tcp, spring, tau_ff, tau_0, w_ns = controller._torque_parts
+    assert tau_0 is not None and np.abs(w_tcp).max() > 1.0           # every term is busy
+    tau_sum = controller.tau_ic + controller.tau_fc
+    assert np.all(np.abs(controller.tau) < np.asarray(controller.config.torque_limits))
+    parts = [w_tcp, spring, w_ns]
+    bound = (2 * product_error(J.T, np.abs(w_tcp) + np.abs(spring) + np.abs(w_ns))
+             + sum(product_error(J.T, w) for w in parts)
+             + 8 * EPS * norm(np.abs(g) + np.abs(tau_0) + np.abs(J.T) @ sum(np.abs(w) for w in parts)
+                              + (0.0 if tau_ff is None else np.abs(tau_ff))))
+    assert_close(controller.tau, tau_sum, bound, 'τ − (τ_ic + τ_fc)')
