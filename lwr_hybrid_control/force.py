@@ -70,6 +70,7 @@ class ForceController:
         if bumpless and hasattr(self, 'kp') and np.any(kp != self.kp):
             self._rebase_target = self.output.copy()
         self.kp, self.ki, self.integral_limit = kp, ki, limit
+        self._kp_masked = None                  # K_p * mask, cached per mask (step)
         self.anti_windup = bool(anti_windup)
         self.fade_time = fade_time
 
@@ -81,6 +82,7 @@ class ForceController:
         self.wrench_error = np.zeros(6)
         self._mask_key = None
         self._mask_float = None
+        self._kp_masked = None
         self._decay_key = None
         self._some_axis_free = True
         self._frozen = False
@@ -127,6 +129,7 @@ class ForceController:
         key = mask.tobytes()
         if key != self._mask_key:
             self._mask_float = mask.astype(float)                   # what ``* mask`` multiplies by
+            self._kp_masked = None
             self._decay_key = None
 
         if freeze:
@@ -148,8 +151,11 @@ class ForceController:
                 for i, bypass in enumerate(p_unfiltered.tolist()):
                     if bypass:
                         filtered[i] = delta_used[i]
-            p_term = self.kp * filtered
-            p_term *= self._mask_float
+            # (K_p mask) LP(Δf) = (K_p LP(Δf)) mask bit for bit: mask is 1.0 or 0.0 and K_p >= 0
+            # (a zero keeps LP(Δf)'s sign either way)
+            if self._kp_masked is None:
+                self._kp_masked = self.kp * self._mask_float
+            p_term = self._kp_masked * filtered
 
         # bumpless re-initialisation of the integral where the structure changed
         if self._rebase_target is not None:                         # frame or K_p change
