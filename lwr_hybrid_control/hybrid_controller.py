@@ -646,6 +646,7 @@ class HybridController:
         self._jl_upper = self.robot.upper_limits - margin
         self._jl_bounds = tuple(zip(self._jl_lower.tolist(), self._jl_upper.tolist()))
         self._nullspace_active = self._k_ns > 0.0 or self._d_ns > 0.0 or self._limits_active
+        self._ns_gains = (np.array(self._k_ns), np.array(self._d_ns))   # 0-d: the period's operands
         if self._posture_ramp is not None:
             self._posture = self._posture_ramp.current
         self._ramping = (self._impedance.moving or any(ramp.moving for ramp in ramps.values())
@@ -1261,7 +1262,7 @@ class HybridController:
             tau_limits = (joint_limit_torque(q_bar, self._jl_lower, self._jl_upper, self._k_jl)
                           if self._limits_active and not _within(q_bar.tolist(), self._jl_bounds) else None)
             tau_0, w_ns = nullspace_parts(J, Lambda, M_inv, q_bar, self._posture, theta_dot,
-                                          self._k_ns, self._d_ns, tau_limits, J_M_inv)
+                                          *self._ns_gains, tau_limits, J_M_inv)
             wrench -= w_ns
         tau = J.T.dot(wrench)
         tau += g

@@ -163,8 +163,9 @@ def nullspace_parts(J, Lambda, M_inv, q, q_nullspace, dq, k_ns, d_ns, tau_extra=
     """(τ₀, J̄ᵀ τ₀) of :func:`nullspace_torque`, whose torque is τ₀ − Jᵀ (J̄ᵀ τ₀): the joint torque
     of the posture task and the wrench Λ J M⁻¹ τ₀ its projection removes (the controller's
     period multiplies the sum of its wrenches by Jᵀ once). ``J_M_inv``: J M⁻¹ when already known
-    ((J M⁻¹) τ₀ instead of J (M⁻¹ τ₀): one product less, rounding only)."""
-    tau_0 = -k_ns * (q - q_nullspace)
+    ((J M⁻¹) τ₀ instead of J (M⁻¹ τ₀): one product less, rounding only). ``k_ns``, ``d_ns`` may be
+    0-d arrays (no scalar conversion per call)."""
+    tau_0 = k_ns * (q_nullspace - q)          # = −k_ns (q − q_ns) bit for bit (IEEE a − b = −(b − a))
     tau_0 -= d_ns * dq
     if tau_extra is not None:
         tau_0 += tau_extra

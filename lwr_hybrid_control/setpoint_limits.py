@@ -87,7 +87,7 @@ class SetpointLeash:
     def _rotation_lead_bound(rotation, tcp_rotation):
         """The angle between the two rotations (trace formula: cheap), an upper bound of their
         lead along any subset of axes."""
-        c = 0.5 * (float(np.vdot(rotation, tcp_rotation)) - 1.0)
+        c = 0.5 * (rotation.ravel().dot(tcp_rotation.ravel()) - 1.0)   # np.vdot's BLAS ddot, less dispatch
         return math.acos(1.0 if c > 1.0 else (-1.0 if c < -1.0 else c))
 
     def _lead(self, position, tcp_position, R_c):
