@@ -19,20 +19,35 @@ try:  # the LAPACK ufunc behind np.linalg.eigh, without its per-call checks (hal
 except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
     _eigh = np.linalg.eigh
 
+
+
+def _floored_inverse_root(mu, V, eigenvalue_floor):
+    """V diag(1/√max(μ, floor)) Vᵀ of an eigendecomposition (μ, V)."""
+    mu = np.maximum(mu, eigenvalue_floor)   # (a new array: an eigenpy solver's are read-only)
+    np.sqrt(mu, out=mu)
+    return (V / mu).dot(V.T)
+
+
 try:  # Eigen's SelfAdjointEigenSolver through eigenpy (pinocchio's binding library): 2/3 of LAPACK's cost
     import eigenpy
 
     _solvers = threading.local()          # one solver per thread: its results are views of its storage
 
-    def _eigh_views(A):
-        """(μ, V) of a symmetric A, as views into this thread's solver (valid until its next call)."""
+    def _inverse_root(S, eigenvalue_floor):
+        """S^-½ = V diag(1/√μ) Vᵀ of a symmetric S = V diag(μ) Vᵀ, its eigenvalues raised to the
+        floor first; without a raised eigenvalue Eigen's own operatorInverseSqrt (one call)."""
         solver = getattr(_solvers, 'solver', None)
         if solver is None:
-            solver = _solvers.solver = eigenpy.SelfAdjointEigenSolver(A.shape[0])
-        solver.compute(A)
-        return solver.eigenvalues(), solver.eigenvectors()
+            solver = _solvers.solver = eigenpy.SelfAdjointEigenSolver(S.shape[0])
+        solver.compute(S)
+        mu = solver.eigenvalues()             # ascending (a view of the solver's storage)
+        if mu[0] >= eigenvalue_floor:
+            return solver.operatorInverseSqrt()
+        return _floored_inverse_root(mu, solver.eigenvectors(), eigenvalue_floor)
 except (ImportError, AttributeError):  # pragma: no cover - pinocchio without eigenpy's solvers
-    _eigh_views = _eigh
+    def _inverse_root(S, eigenvalue_floor):
+        mu, V = _eigh(S)
+        return _floored_inverse_root(mu, V, eigenvalue_floor)
 
 #: Floor on the eigenvalues of Λ⁻¹ = J M⁻¹ Jᵀ (1/kg, 1/(kg m²)): caps Λ at 1/floor = 1000 near
 #: singular configurations, where the exact Λ diverges along the lost direction.
@@ -70,11 +85,7 @@ def cartesian_inertia(J, M_inv, eigenvalue_floor=LAMBDA_INV_EIGENVALUE_FLOOR, J_
     """
     if J_M_inv is None:
         J_M_inv = J.dot(M_inv)              # ndarray.dot: the same BLAS products as @, less overhead
-    Lambda_inv = J_M_inv.dot(J.T)
-    mu, V = _eigh_views(Lambda_inv)        # (used before the next call: views of the solver)
-    mu = np.maximum(mu, eigenvalue_floor)   # (a new array: the solver's are read-only)
-    np.sqrt(mu, out=mu)
-    A = (V / mu).dot(V.T)
+    A = _inverse_root(J_M_inv.dot(J.T), eigenvalue_floor)
     return A.dot(A), A
 
 
