@@ -73,7 +73,7 @@ def time_stages(robot, controller, theta, repeats):
         'q_bar (contraction, predicted start)': lambda: robot.q_bar(theta_last, predicted),
         'pinocchio computeGeneralizedGravity': lambda: pin.computeGeneralizedGravity(robot.model, robot.data, q),
         'robot.update (FK, J, M, M^-1, g)': lambda: robot.update(q, gravity_is_current=True),
-        'cartesian_inertia (Lambda, eigh)': lambda: cartesian_inertia(J, M_inv),
+        'cartesian_inertia (Lambda, A: Eigen)': lambda: cartesian_inertia(J, M_inv),
         'damping_design (D_x)': lambda: damping_design(Lambda, K_x, 0.7, A),
         'pose_error (Eq. 6)': lambda: pose_error(p, R, controller.setpoint_position, controller.setpoint_rotation),
         'nullspace_torque': lambda: nullspace_torque(J, None, Lambda, q, q, theta, 10.0, 1.0, M_inv=M_inv),

@@ -58,8 +58,8 @@ class ApproachBound:
         an axis at its contact; returns ``desired`` itself when nothing is bounded."""
         bounded = None
         approaching = self.approaching
-        goal, measured_f, desired_f = goal[:3].tolist(), measured[:3].tolist(), desired[:3].tolist()
-        velocity = velocity[:3].tolist()          # plain floats: numpy scalars cost ~5x (1 kHz path)
+        goal, measured_f, desired_f = goal.tolist(), measured.tolist(), desired.tolist()   # [:3] used
+        velocity = velocity.tolist()              # plain floats: numpy scalars cost ~5x (1 kHz path)
         for i in range(3):
             if not approaching[i]:
                 continue

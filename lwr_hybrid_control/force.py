@@ -142,9 +142,10 @@ class ForceController:
                 # Δf^Int > val_max ∧ Δf > 0, or Δf^Int < −val_max ∧ Δf < 0  <=>  |Δf^Int| > val_max
                 # and Δf^Int Δf > 0 (val_max >= 0); Δf ← 0 there
                 # (on plain floats: the same comparisons and products; numpy's any() alone cost more)
-                errors = delta_f.tolist()
-                for i, (value, limit) in enumerate(zip(integral.tolist(), self.integral_limit.tolist())):
-                    if abs(value) > limit and value * errors[i] > 0.0:
+                integrals, limits = integral.tolist(), self.integral_limit.tolist()
+                for i in range(len(integrals)):
+                    value = integrals[i]
+                    if abs(value) > limits[i] and value * delta_f[i] > 0.0:
                         delta_used[i] = 0.0
             filtered = self._p_filter.update(delta_used, dt)        # K_p LP(Δf), masked
             if p_unfiltered is not None:                            # (np.copyto's dispatch: 2x this)

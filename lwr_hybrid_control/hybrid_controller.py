@@ -357,6 +357,9 @@ except ImportError:  # pragma: no cover - other numpy layouts
     _clip = np.clip
 
 
+_TWO = np.array(2.0)                         # a 0-d operand: no scalar conversion per call
+
+
 def _cross(a, b):
     """a x b of two 3-vectors (plain floats: cheaper than np.cross for one pair)."""
     a0, a1, a2 = a.tolist()
@@ -1169,7 +1172,7 @@ class HybridController:
         if self._deflection is None:
             q_bar = robot.q_bar(theta)
         else:
-            q_bar = robot.q_bar(theta, theta - (2.0 * self._deflection - self._deflection_prev))
+            q_bar = robot.q_bar(theta, theta - (_TWO * self._deflection - self._deflection_prev))
         robot.update(q_bar, gravity_is_current=True)
         deflection = theta - q_bar
         self._deflection_prev = deflection if self._deflection is None else self._deflection

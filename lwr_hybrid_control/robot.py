@@ -135,6 +135,7 @@ class RobotModel:
         self.J = np.zeros((6, self.n))
         self.g = np.zeros(self.n)
         self.M_inv = np.zeros((self.n, self.n))
+        self._q_bar_step = np.empty(self.n)  # q_bar's step buffer
 
     # ----------------------------------------------------------------------------------------
     def set_joint_stiffness(self, joint_stiffness):
@@ -165,7 +166,7 @@ class RobotModel:
         model, data, K_inv = self.model, self.data, self.K_inv
         tol_sq = tol * tol
         step_sq = np.inf
-        q_next, step = np.empty(self.n), np.empty(self.n)
+        q_next, step = np.empty(self.n), self._q_bar_step     # (q_next may be returned: a new array)
         gravity = pin.computeGeneralizedGravity
         for iteration in range(max_iter):
             np.multiply(K_inv, gravity(model, data, q), out=q_next)
