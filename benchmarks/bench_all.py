@@ -1063,10 +1063,10 @@ def zero_compute():
     def count_only(self, tau_m, *args, **kwargs):       # (the node passes checked=True)
         self._steps += 1
 
-    def first_torques(self, theta, theta_dot, t):
+    def first_torques(self, theta, theta_dot, t, *args, **kwargs):     # (the node passes checked=True)
         tau = getattr(self, '_bench_first_torques', None)
         if tau is None:
-            tau = self._bench_first_torques = np.array(control_step(self, theta, theta_dot, t))
+            tau = self._bench_first_torques = np.array(control_step(self, theta, theta_dot, t, *args, **kwargs))
         return tau
 
     LwrPhysics.step, HybridController.step = count_only, first_torques

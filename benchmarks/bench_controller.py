@@ -2,10 +2,13 @@
 
     PYTHONPATH=. python benchmarks/bench_controller.py [--steps 20000] [--profile]
 
-Runs a moving scenario (a force-controlled z axis with fresh F/T data, a goal pose that moves the
-setpoint every period, a non-zero joint velocity) and reports the median / p99 / max of the
-wall-clock time per ``step`` call, and of the main stages measured separately. ``--profile`` adds
-a cProfile listing of the hot path (cumulative and internal time).
+Runs one scenario (a force-controlled z axis with fresh F/T data approaching its 10 N goal, a goal
+pose 0.25 m away that the TCP, θ held near one posture, never reaches: the setpoint runs ahead to
+the leash, is reported out of reach after 0.5 s and is held, the leash watching every period; a
+non-zero joint velocity) and reports the median / p99 / max of the wall-clock time per ``step``
+call as the controller node calls it (``checked=True``: the node has checked θ, θ̇ and the time),
+the same for the public call with its input checks, and the main stages measured separately.
+``--profile`` adds a cProfile listing of the hot path (cumulative and internal time).
 """
 import argparse
 import cProfile
@@ -41,7 +44,7 @@ def percentiles(samples_us):
     return np.median(samples), np.percentile(samples, 99), samples.max()
 
 
-def time_steps(controller, theta, steps, dt=0.001):
+def time_steps(controller, theta, steps, dt=0.001, checked=True):
     rng = np.random.default_rng(0)
     theta_dot = 0.05 * rng.standard_normal(7)
     wrench = np.array([0.0, 0.0, 3.0, 0.0, 0.0, 0.0])
@@ -51,7 +54,7 @@ def time_steps(controller, theta, steps, dt=0.001):
         t += dt
         controller.set_measured_wrench(wrench, t)
         start, start_cpu = time.perf_counter(), time.thread_time()
-        controller.step(theta + 1e-4 * np.sin(i * 1e-2), theta_dot, t)
+        controller.step(theta + 1e-4 * np.sin(i * 1e-2), theta_dot, t, checked=checked)
         samples[i] = (time.perf_counter() - start) * 1e6
         cpu[i] = (time.thread_time() - start_cpu) * 1e6
     return samples, cpu
@@ -107,6 +110,8 @@ def main():
     median, p99, _ = percentiles(cpu)
     print(f'  thread CPU time: median {median:.1f} us, p99 {p99:.1f} us (excludes preemption by other '
           f'processes; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs)')
+    median, p99, _ = percentiles(time_steps(controller, theta, args.steps, checked=False)[0])
+    print(f'  the public call, its inputs checked (checked=False): median {median:.1f} us, p99 {p99:.1f} us')
     print('  stages, each timed alone (wall clock):')
     for name, value in time_stages(robot, controller, theta, 5000).items():
         print(f'    {name:40s} {value:6.1f} us (median)')

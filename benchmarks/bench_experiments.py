@@ -82,9 +82,11 @@ class PhaseTimer:
 def instrumented(timer, animation=True):
     """Wrap the phases' functions (module attributes, restored after)."""
     from lwr_hybrid_control import experiment, harness
+    # write_mcap was _write_mcap before 9471929 (compare.py runs older trees with this script)
+    write_mcap = 'write_mcap' if hasattr(experiment, 'write_mcap') else '_write_mcap'
     patches = [(harness.System, '__init__', timer.wrap('setup', harness.System.__init__, register=True)),
                (harness.System, 'run_until', timer.wrap('loop', harness.System.run_until)),
-               (experiment, 'write_mcap', timer.wrap('mcap', experiment.write_mcap)),
+               (experiment, write_mcap, timer.wrap('mcap', getattr(experiment, write_mcap))),
                (experiment, 'plot', timer.wrap('plot', experiment.plot))]
     if animation:
         patches.append((experiment, 'write_animation', timer.wrap('animation', experiment.write_animation)))

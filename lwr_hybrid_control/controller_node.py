@@ -574,7 +574,7 @@ class ControllerNode(Node):
         if time == 0.0:
             time = self._now()
         self._state_time = time
-        tau = self._core.step(theta, theta_dot, time)
+        tau = self._core.step(theta, theta_dot, time, checked=True)   # checked above
         self._published_torques = tau
         self._torque_pub.publish(self._layout_torques.encode(tau.tolist()))
         if self._core.ft_stale or self._ft_frozen.active:

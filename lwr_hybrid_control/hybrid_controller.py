@@ -1145,21 +1145,26 @@ class HybridController:
             return np.minimum(np.maximum(g, -self._torque_limits), self._torque_limits)
         return np.zeros(self.robot.n)
 
-    def step(self, theta, theta_dot, time):
-        """One control period -> motor torques τ_m (7,), Nm. Never raises, never NaN."""
+    def step(self, theta, theta_dot, time, checked=False):
+        """One control period -> motor torques τ_m (7,), Nm. Never raises, never NaN.
+
+        ``checked=True``: the caller has checked its inputs (the controller node: θ and θ̇ float
+        arrays of n values within the joints' ranges, which NaN fails, and a finite time), so
+        they are not checked again (a fifth of the inputs' handling in the period)."""
         try:
-            return self._step(theta, theta_dot, time)
+            return self._step(theta, theta_dot, time, checked)
         except Exception as error:  # the hot path must not raise: hold the last good torque
             return self._fallback(f'{type(error).__name__}: {error}')
 
-    def _step(self, theta, theta_dot, time):
+    def _step(self, theta, theta_dot, time, checked=False):
         robot = self.robot
-        theta = np.asarray(theta, dtype=float)
-        theta_dot = np.asarray(theta_dot, dtype=float)
-        if theta.shape != (robot.n,) or theta_dot.shape != (robot.n,):
-            return self._fallback(f'theta/theta_dot must have {robot.n} values')
-        if not (math.isfinite(theta.dot(theta) + theta_dot.dot(theta_dot)) and math.isfinite(time)):
-            return self._fallback('non-finite (or beyond ~1e154) theta, theta_dot or time')
+        if not checked:
+            theta = np.asarray(theta, dtype=float)
+            theta_dot = np.asarray(theta_dot, dtype=float)
+            if theta.shape != (robot.n,) or theta_dot.shape != (robot.n,):
+                return self._fallback(f'theta/theta_dot must have {robot.n} values')
+            if not (math.isfinite(theta.dot(theta) + theta_dot.dot(theta_dot)) and math.isfinite(time)):
+                return self._fallback('non-finite (or beyond ~1e154) theta, theta_dot or time')
         dt = 0.0 if self._last_time is None else time - self._last_time
         dt = 0.0 if dt < 0.0 else (MAX_STEP_DT if dt > MAX_STEP_DT else dt)
         self._last_time = time

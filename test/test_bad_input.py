@@ -116,8 +116,8 @@ def _count_steps(core):
     calls = []
     step = core.step
 
-    def counted(theta, theta_dot, time):
-        tau = step(theta, theta_dot, time)
+    def counted(theta, theta_dot, time, **kwargs):        # (the node passes checked=True)
+        tau = step(theta, theta_dot, time, **kwargs)
         calls.append((time, tau.copy()))
         return tau
     core.step = counted

@@ -866,3 +866,24 @@ def test_torque_is_the_sum_of_the_impedance_and_force_torques(robot):
              + 8 * EPS * norm(np.abs(g) + np.abs(tau_0) + np.abs(J.T) @ sum(np.abs(w) for w in parts)
                               + (0.0 if tau_ff is None else np.abs(tau_ff))))
     assert_close(controller.tau, tau_sum, bound, 'τ − (τ_ic + τ_fc)')
+
+
+def test_a_checked_step_is_the_step_and_an_unchecked_one_still_refuses(robot):
+    """step(..., checked=True) (the controller node's call: it has checked θ, θ̇ and the time)
+    skips only the input checks: the same inputs give the same torques bit for bit; the public
+    step still refuses a wrong length or NaN and holds the last torque."""
+    theta = equilibrium(robot)
+    rng = np.random.default_rng(11)
+    a, b = (make(robot, selection_vector=[0, 0, 1, 0, 0, 0]) for _ in range(2))
+    for controller in (a, b):
+        controller.set_measured_wrench([0, 0, 3.0, 0, 0, 0], 0.0)
+    for k in range(200):
+        q, q_dot = theta + 1e-3 * rng.standard_normal(7), 0.05 * rng.standard_normal(7)
+        if k == 20:
+            for controller in (a, b):
+                controller.set_goal_wrench([0, 0, 10.0, 0, 0, 0])
+        np.testing.assert_array_equal(a.step(q, q_dot, k * DT), b.step(q, q_dot, k * DT, checked=True))
+    last = b.step(q, q_dot, 200 * DT, checked=True)
+    for bad in (np.full(6, 0.1), np.full(7, np.nan)):
+        np.testing.assert_array_equal(b.step(bad, q_dot, 201 * DT), last)
+    assert b.fault_count == 2 and a.fault_count == 0
