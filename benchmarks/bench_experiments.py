@@ -42,7 +42,8 @@ PHASES = ('setup', 'loop', 'mcap', 'plot', 'animation')
 
 
 class PhaseTimer:
-    """Wall time per phase, summed over the calls of the wrapped functions; the systems built."""
+    """Wall time per phase, summed over the calls of the wrapped functions; the plants of the
+    systems built."""
 
     def __init__(self, profiler=None, profiled=()):
         self.seconds = dict.fromkeys(PHASES, 0.0)
@@ -67,15 +68,17 @@ class PhaseTimer:
                 if outermost:
                     self.seconds[phase] += time.perf_counter() - start
                 if register and args:
-                    self.systems.append(args[0])
+                    # the plant only: a System kept alive keeps its recording, its scene samples and
+                    # its nodes' objects, and later experiments ran ~25 % slower for the GC's sake
+                    self.systems.append(args[0].sim.physics)
         timed.__wrapped__ = function
         return timed
 
     def sim_time(self):
-        return sum(float(system.sim.physics.time) for system in self.systems)
+        return sum(float(physics.time) for physics in self.systems)
 
     def periods(self):
-        return sum(int(system.sim.physics.steps) for system in self.systems)
+        return sum(int(physics.steps) for physics in self.systems)
 
 
 @contextlib.contextmanager
