@@ -28,7 +28,6 @@ from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -424,7 +423,11 @@ class ControllerNode(Node):
             wrench = values[self._ft_slots[1]]
         else:
             if isinstance(msg, bytes):
-                msg = deserialize_message(msg, WrenchStamped)
+                msg = message_layouts.deserialized(msg, WrenchStamped)
+                if msg is None:
+                    self._log.warning('measured wrench refused: not a readable WrenchStamped (malformed CDR)',
+                                      key='wrench malformed', period=2.0)
+                    return
             if msg.header.frame_id != SENSOR_FRAME:
                 self._log.warning(
                     f"measured wrench in frame '{msg.header.frame_id}' refused: expected '{SENSOR_FRAME}'",
@@ -528,7 +531,11 @@ class ControllerNode(Node):
             sec, nanosec = values[stamp]
         else:
             if isinstance(msg, bytes):
-                msg = deserialize_message(msg, JointState)
+                msg = message_layouts.deserialized(msg, JointState)
+                if msg is None:
+                    self._log.warning('joint_states refused: not a readable JointState (malformed CDR)',
+                                      key='joint_states malformed', period=2.0)
+                    return
             joints = self._joints_of(msg)
             if joints is None:
                 return

@@ -19,7 +19,7 @@ bytes with rclpy's serialization and the numbers read with rclpy's deserializati
 """
 import struct
 
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 _ENCAPSULATION = b'\x00\x01\x00\x00'          # CDR little endian, plain (XCDR1), options 0
 _SENTINEL = 1.234567890123e-299                 # slot numbers of the construction's check (k x this)
@@ -167,6 +167,15 @@ class MessageLayout:
         return values
 
 
+def deserialized(data, message_type):
+    """rclpy's reading of ``data`` as a ``message_type``, or None when it is none (truncated or
+    garbled CDR: rclpy raises), for the caller to refuse with its reason."""
+    try:
+        return deserialize_message(data, message_type)
+    except Exception:  # noqa: BLE001 - rclpy's RMWError and whatever the typesupport raises
+        return None
+
+
 def _stamp(msg, values):
     msg.header.stamp.sec, msg.header.stamp.nanosec = values
 
@@ -194,37 +203,41 @@ def joint_state(names, frame_id='', fields=('position', 'velocity', 'effort')):
     return MessageLayout(JointState, build, fill)
 
 
+def _stamped(message_type, frame_id, slot, count, put):
+    """A stamped message in ``frame_id`` whose numbers are ``count`` float64s of one nested
+    message after the header; slots 'stamp', ``slot``; ``put(msg, numbers)`` writes them."""
+    def build(cdr):
+        cdr.header(frame_id)
+        cdr.slot(slot, 8, f'{count}d')
+
+    def fill(msg, stamp, numbers):
+        _stamp(msg, stamp)
+        msg.header.frame_id = frame_id
+        put(msg, numbers)
+    return MessageLayout(message_type, build, fill)
+
+
+def _put_wrench(msg, numbers):
+    f, m = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z, m.x, m.y, m.z = numbers
+
+
+def _put_pose(msg, numbers):
+    p, o = msg.pose.position, msg.pose.orientation
+    p.x, p.y, p.z, o.x, o.y, o.z, o.w = numbers
+
+
 def wrench_stamped(frame_id):
     """geometry_msgs/WrenchStamped in ``frame_id``; slots 'stamp', 'wrench' (force, torque)."""
     from geometry_msgs.msg import WrenchStamped
-
-    def build(cdr):
-        cdr.header(frame_id)
-        cdr.slot('wrench', 8, '6d')
-
-    def fill(msg, stamp, wrench):
-        _stamp(msg, stamp)
-        msg.header.frame_id = frame_id
-        f, m = msg.wrench.force, msg.wrench.torque
-        f.x, f.y, f.z, m.x, m.y, m.z = wrench
-    return MessageLayout(WrenchStamped, build, fill)
+    return _stamped(WrenchStamped, frame_id, 'wrench', 6, _put_wrench)
 
 
 def pose_stamped(frame_id):
     """geometry_msgs/PoseStamped in ``frame_id``; slots 'stamp', 'pose' (position, quaternion
     x, y, z, w)."""
     from geometry_msgs.msg import PoseStamped
-
-    def build(cdr):
-        cdr.header(frame_id)
-        cdr.slot('pose', 8, '7d')
-
-    def fill(msg, stamp, pose):
-        _stamp(msg, stamp)
-        msg.header.frame_id = frame_id
-        p, o = msg.pose.position, msg.pose.orientation
-        p.x, p.y, p.z, o.x, o.y, o.z, o.w = pose
-    return MessageLayout(PoseStamped, build, fill)
+    return _stamped(PoseStamped, frame_id, 'pose', 7, _put_pose)
 
 
 def float64_array(length):

@@ -55,7 +55,6 @@ from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
@@ -458,8 +457,14 @@ class SimNode(Node):
             # other (other lengths, a layout dimension) by rclpy; a message object (tests) as it is
             if isinstance(msg, bytes):
                 values = self._layout_torques.decode(msg)
-                data = (values[self._torque_slot] if values is not None
-                        else deserialize_message(msg, Float64MultiArray).data)
+                if values is not None:
+                    data = values[self._torque_slot]
+                else:
+                    msg = message_layouts.deserialized(msg, Float64MultiArray)
+                    if msg is None:
+                        self.rejected_commands += 1
+                        return self._reject('motor_torques', 'not a readable Float64MultiArray (malformed CDR)')
+                    data = msg.data
             else:
                 data = msg.data
             if len(data) == 0:

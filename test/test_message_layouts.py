@@ -263,3 +263,36 @@ def test_the_controller_gives_the_same_torques_for_the_layout_and_for_what_rclpy
         executor.shutdown()
         for node in (driver, *controllers):
             node.destroy_node()
+
+
+_MALFORMED = [b'', b'\x00\x01\x00\x00', b'\x00\x01\x00\x00\xff\xff\xff\x7f', b'\x00\x01\x00\x00' + bytes(3)]
+
+
+def test_malformed_cdr_on_the_raw_inputs_is_refused_with_a_reason_and_changes_nothing(ros_context):
+    """Bytes that are no message of the topic's type (truncated, a huge sequence length), as only a
+    raw publisher can send them: rclpy cannot read them, the node refuses them with a reason
+    (the simulator counts a rejected command), and the state in force stays."""
+    from lwr_sim.sim_node import SimNode
+    sim = SimNode(context=ros_context, parameter_overrides=[rclpy.parameter.Parameter('lockstep', value=True)])
+    controller = ControllerNode(context=ros_context)
+    try:
+        for data in _MALFORMED:
+            assert message_layouts.deserialized(data, Float64MultiArray) is None
+        command, steps = sim.command, sim.physics.steps
+        for data in _MALFORMED:
+            sim._on_torques(data)
+        assert sim.rejected_commands == len(_MALFORMED) and sim.accepted_commands == 0
+        np.testing.assert_array_equal(sim.command, command)
+        assert sim.physics.steps == steps
+        good = message_layouts.float64_array(7).encode((command + 0.5).tolist())
+        sim._on_torques(good)
+        assert sim.accepted_commands == 1 and sim.physics.steps == steps + 1      # lock-step: one period
+        np.testing.assert_array_equal(sim.command, np.minimum(command + 0.5, sim.physics.torque_limits))
+        for data in _MALFORMED:
+            controller._on_joint_state(data)
+            controller._on_wrench(data)
+        assert controller._published_torques is None and controller._state_time is None
+        assert not controller._ft_seen
+    finally:
+        controller.destroy_node()
+        sim.destroy_node()
