@@ -417,22 +417,26 @@ class ControllerNode(Node):
                                  f'here, it must stay below {MAX_CONTRACTION_GAIN:g}')
 
     # --- inputs -----------------------------------------------------------------------------
+    def _read(self, msg, layout, what):
+        """``layout.read`` of a raw input; bytes that are no readable message refused, said why."""
+        values, message = layout.read(msg)
+        if values is None and message is None:
+            self._log.warning(f'{what} refused: not a readable {layout.message_type.__name__} (malformed CDR)',
+                              key=f'{what} malformed', period=2.0)
+        return values, message
+
     def _on_wrench(self, msg):
-        values = self._layout_ft.decode(msg) if isinstance(msg, bytes) else None
+        values, msg = self._read(msg, self._layout_ft, 'measured wrench')
         if values is not None:                   # the sensor's frame (the layout's constant)
             wrench = values[self._ft_slots[1]]
+        elif msg is None:
+            return
+        elif msg.header.frame_id != SENSOR_FRAME:
+            self._log.warning(
+                f"measured wrench in frame '{msg.header.frame_id}' refused: expected '{SENSOR_FRAME}'",
+                key='wrench frame', period=2.0)
+            return
         else:
-            if isinstance(msg, bytes):
-                msg = message_layouts.deserialized(msg, WrenchStamped)
-                if msg is None:
-                    self._log.warning('measured wrench refused: not a readable WrenchStamped (malformed CDR)',
-                                      key='wrench malformed', period=2.0)
-                    return
-            if msg.header.frame_id != SENSOR_FRAME:
-                self._log.warning(
-                    f"measured wrench in frame '{msg.header.frame_id}' refused: expected '{SENSOR_FRAME}'",
-                    key='wrench frame', period=2.0)
-                return
             wrench = wrench_values(msg)
         if not all(math.isfinite(v) for v in wrench):
             self._log.warning('measured wrench with NaN/Inf refused', key='wrench non-finite', period=2.0)
@@ -524,18 +528,14 @@ class ControllerNode(Node):
 
     def _on_joint_state(self, msg):
         """One control period per joint state (the simulator's lock-step relies on it)."""
-        values = self._layout_joints.decode(msg) if isinstance(msg, bytes) else None
+        values, msg = self._read(msg, self._layout_joints, 'joint_states')
         if values is not None:                # the model's joints in its order (the layout's names)
             stamp, position, velocity = self._joint_slots
             theta, theta_dot = np.array(values[position]), np.array(values[velocity])
             sec, nanosec = values[stamp]
+        elif msg is None:
+            return
         else:
-            if isinstance(msg, bytes):
-                msg = message_layouts.deserialized(msg, JointState)
-                if msg is None:
-                    self._log.warning('joint_states refused: not a readable JointState (malformed CDR)',
-                                      key='joint_states malformed', period=2.0)
-                    return
             joints = self._joints_of(msg)
             if joints is None:
                 return

@@ -968,10 +968,8 @@ class HybridController:
         delta = goal_p - old_p
         d0, d1, d2 = delta.tolist()
         distance = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        reach = self._limited_speed(stream.moving, math.sqrt(v0 * v0 + v1 * v1 + v2 * v2), self._v_max,
-                                    self._a_max, distance, dt) * dt
-        if shifted > 0.0:
-            reach = max(0.0, reach - shifted)
+        reach = self._reach(stream.moving, math.sqrt(v0 * v0 + v1 * v1 + v2 * v2), self._v_max, self._a_max,
+                            distance, dt, shifted)
         if distance > reach:
             position = old_p + delta * (reach / distance)
             at_goal = False
@@ -981,10 +979,8 @@ class HybridController:
         e = pin.log3(goal_R.dot(old_R.T))
         e0, e1, e2 = e.tolist()
         angle = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
-        reach_r = self._limited_speed(stream.moving, math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), self._w_max,
-                                      self._alpha_max, angle, dt) * dt
-        if shifted_r > 0.0:
-            reach_r = max(0.0, reach_r - shifted_r)
+        reach_r = self._reach(stream.moving, math.sqrt(w0 * w0 + w1 * w1 + w2 * w2), self._w_max, self._alpha_max,
+                              angle, dt, shifted_r)
         if self._coordinates is not None and (distance > reach or angle > reach_r):
             # a general task model may couple translation and rotation (a screw): both move by the
             # same fraction of the way, so the setpoint stays on the consistent path (each limit
@@ -1039,15 +1035,18 @@ class HybridController:
         return None if self._measured_sensor is None else self.measured_wrench_compliant
 
     @staticmethod
-    def _limited_speed(streaming, last_speed, speed_max, acceleration_max, distance, dt):
-        """The setpoint's speed this period: at most ``speed_max``; towards a target at rest (a
-        goal that is not streamed) also at most the last speed plus ``acceleration_max`` dt and
-        √(2 a d), the speed from which it stops at the target: a trapezoidal profile instead of a
-        step to ``speed_max`` (which the TCP overshot by 22 %). A streamed target is smooth by
-        itself (:class:`GoalStream`): there the speed limit alone."""
-        if streaming:
-            return speed_max
-        return min(speed_max, last_speed + acceleration_max * dt, math.sqrt(2.0 * acceleration_max * distance))
+    def _reach(streaming, last_speed, speed_max, acceleration_max, distance, dt, shifted):
+        """How far the rate limiter moves the setpoint this period (m or rad): its speed times dt,
+        less what the release's shaping already moved it (``shifted``, >= 0). The speed: at most
+        ``speed_max``; towards a target at rest (a goal that is not streamed) also at most the last
+        speed plus ``acceleration_max`` dt and √(2 a d), the speed from which it stops at the
+        target: a trapezoidal profile instead of a step to ``speed_max`` (which the TCP overshot by
+        22 %). A streamed target is smooth by itself (:class:`GoalStream`): there the speed limit
+        alone."""
+        speed = speed_max if streaming else min(speed_max, last_speed + acceleration_max * dt,
+                                                 math.sqrt(2.0 * acceleration_max * distance))
+        reach = speed * dt
+        return max(0.0, reach - shifted) if shifted > 0.0 else reach
 
     def _start_twist_blend(self, duration):
         """Bumpless transfer of the damper's velocity feed (a task change, tracking switched on):

@@ -154,6 +154,18 @@ class MessageLayout:
         args += self._after
         return self._struct.pack(*args)
 
+    def read(self, data):
+        """(numbers, None) for ``data`` of this layout (:meth:`decode`); (None, message) for any
+        other message of the type, rclpy's reading of it, or for a message object (passed on as
+        it is); (None, None) for bytes rclpy cannot read either (truncated or garbled CDR: the
+        caller refuses them)."""
+        if not isinstance(data, bytes):
+            return None, data
+        values = self.decode(data)
+        if values is not None:
+            return values, None
+        return None, deserialized(data, self.message_type)
+
     def decode(self, data):
         """The numbers of ``data`` as one tuple (a slot's are ``values[layout.slices[name]]``), or
         None if ``data`` is not of this layout (its length or a constant byte differs; padding is

@@ -455,16 +455,12 @@ class SimNode(Node):
         try:
             # the serialized message (a raw subscription): the loop's layout read directly, any
             # other (other lengths, a layout dimension) by rclpy; a message object (tests) as it is
-            if isinstance(msg, bytes):
-                values = self._layout_torques.decode(msg)
-                if values is not None:
-                    data = values[self._torque_slot]
-                else:
-                    msg = message_layouts.deserialized(msg, Float64MultiArray)
-                    if msg is None:
-                        self.rejected_commands += 1
-                        return self._reject('motor_torques', 'not a readable Float64MultiArray (malformed CDR)')
-                    data = msg.data
+            values, msg = self._layout_torques.read(msg)
+            if values is not None:
+                data = values[self._torque_slot]
+            elif msg is None:
+                self.rejected_commands += 1
+                return self._reject('motor_torques', 'not a readable Float64MultiArray (malformed CDR)')
             else:
                 data = msg.data
             if len(data) == 0:
