@@ -29,6 +29,15 @@
                  recording, as ``python -m lwr_hybrid_control.experiment`` runs it: simulated time
                  against the wall time of set-up, loop, recording.mcap, plot (bench_experiments.py);
                  --experiments NAMES, --experiments-short, --animation (off: no GIF rendered)
+  9 paired       (3) against the 0-compute row of (7) under the same conditions: --paired-chunks
+                 runs of --realtime-seconds / chunks each, in process, alternating real and
+                 0-compute (ABBA order), each in a new System; the misses of each kind pooled
+                 over its chunks and their ratio (a VM's slow spell of tens of seconds falls on
+                 both kinds instead of on one of two separate 60 s runs)
+
+Every section also records the machine probe (machine_probe: a fixed pure-Python and numpy
+workload, ms, best of 3) before and after it: a VM whose vCPU runs at half speed for a while
+shows there, beside the figures it slowed down (``probe_ms`` in the JSON).
 
 Layouts: ``inproc`` = all nodes in one process, one rclpy EventsExecutor (lwr_hybrid_control.harness
 .System, as bringup/experiment run them); ``procs`` = ``python -m lwr_sim.sim_node`` and ``python -m
@@ -107,7 +116,27 @@ DEFINITIONS = {
     'compute_ceiling_per_s': '1 / (ping-pong round trip + controller step median + physics step '
                              'median): the lock-step rate if the nodes added nothing to messaging '
                              'and computation',
+    'probe_ms': 'machine_probe(): ms of a fixed workload (a pure-Python loop and small numpy '
+                'products, the kind of work of a control period), best of 3; the same code on the '
+                'same machine, so a larger figure means a slower machine at that moment',
+    'paired': 'real time (3) and the 0-compute floor (7) in alternating chunks (ABBA), pooled: '
+              'misses of all chunks of a kind / their wall-clock periods',
 }
+
+
+def machine_probe(repeats=3):
+    """ms of a fixed workload, best of ``repeats`` (DEFINITIONS['probe_ms'])."""
+    a, b = np.ones((6, 7)), np.ones(7)
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        total = 0.0
+        for i in range(100_000):
+            total += i * 0.5
+        for _ in range(5_000):
+            a.dot(b)
+        best = min(best, time.perf_counter() - start)
+    return 1e3 * best
 
 
 # ----------------------------------------------------------------------------- machine, load
@@ -1208,6 +1237,42 @@ def floor(seconds, layouts):
     return out
 
 
+def _pooled(runs):
+    """Misses and wall-clock periods of ``runs`` (deadline analyses) summed, with the CPU."""
+    misses = sum(r['deadline_misses'] for r in runs)
+    scheduled = sum(int(round(r['wall_seconds'] / PERIOD)) + 1 for r in runs)
+    cpu = [r.get('process_cpu_percent') for r in runs if r.get('process_cpu_percent') is not None]
+    return {'chunks': len(runs), 'deadline_misses': misses, 'wall_clock_periods': scheduled,
+            'dropped_periods': sum(r['dropped_periods'] for r in runs),
+            'miss_percent': 100.0 * misses / scheduled if scheduled else None,
+            'process_cpu_percent': float(np.mean(cpu)) if cpu else None}
+
+
+def paired(seconds, chunks):
+    """(3) and the 0-compute row of (7) in alternating chunks of seconds / chunks (DEFINITIONS['paired'])."""
+    chunks = max(2, chunks + chunks % 2)
+    length = seconds / (chunks / 2)
+    order = [(i % 4) in (1, 2) for i in range(chunks)]          # zero? real, 0, 0, real, real, 0, ...
+    runs = {False: [], True: []}
+    log = []
+    for zero in order:
+        probe = machine_probe()
+        run = realtime_inproc(length, zero=zero)
+        if 'error' in run:
+            raise RuntimeError(f"paired chunk ({'0-compute' if zero else 'real'}): {run['error']}")
+        runs[zero].append(run)
+        log.append({'kind': '0-compute' if zero else 'real', 'probe_ms': round(probe, 2),
+                    'miss_percent': run['miss_percent'], 'deadline_misses': run['deadline_misses'],
+                    'dropped_periods': run['dropped_periods'], 'process_cpu_percent': run.get('process_cpu_percent')})
+        print(f"[bench_all] paired: {log[-1]['kind']:>9} {length:g} s, misses {run['miss_percent']:.2f} %, "
+              f"probe {probe:.1f} ms", file=sys.stderr, flush=True)
+    real, floor_ = _pooled(runs[False]), _pooled(runs[True])
+    ratio = (real['miss_percent'] / floor_['miss_percent']
+             if floor_['miss_percent'] else None)
+    return {'chunk_seconds': length, 'order': [x['kind'] for x in log], 'chunks': log,
+            'real': real, 'floor_zero_compute': floor_, 'misses_ratio': ratio}
+
+
 def _fmt(value, spec='.0f'):
     return '-' if value is None else format(value, spec)
 
@@ -1283,6 +1348,20 @@ def print_report(result):
                 cpu = r.get('cpu_percent') or {'process': r.get('process_cpu_percent')}
                 print(f"  CPU {layout} {label}: " + ', '.join(f'{k} {_fmt(v, ".0f")} %'
                                                          for k, v in cpu.items()))
+    pr = result.get('paired')
+    if pr:
+        print(f"\n(9) real time against its floor, paired: {len(pr['chunks'])} chunks of "
+              f"{pr['chunk_seconds']:g} s in process, order {' '.join(pr['order'])}")
+        for label, key in (('real', 'real'), ('0-compute', 'floor_zero_compute')):
+            x = pr[key]
+            print(f"  {label:<10} misses {x['deadline_misses']:>5} of {x['wall_clock_periods']} periods "
+                  f"({_fmt(x['miss_percent'], '.3f')} %), dropped {x['dropped_periods']}, "
+                  f"CPU {_fmt(x['process_cpu_percent'])} % of a core")
+        print(f"  real / 0-compute: {_fmt(pr['misses_ratio'], '.2f')}; chunks: " + ', '.join(
+            f"{c['kind']} {c['miss_percent']:.2f} % (probe {c['probe_ms']:.0f} ms)" for c in pr['chunks']))
+    if result.get('probe_ms'):
+        print('\nmachine probe, ms before/after each section (DEFINITIONS): ' + ', '.join(
+            f'{k} {"/".join(format(v, ".0f") for v in vals)}' for k, vals in result['probe_ms'].items()))
     c = result.get('compute')
     if c:
         s = c['controller_step']
@@ -1352,6 +1431,8 @@ def main():
     parser.add_argument('--sim-max-catch-up', type=int, default=None,
                         help='what-if for the real-time section: replace lwr_sim\'s catch-up limit '
                              '(sim_node._MAX_CATCH_UP, 1) by this many periods per timer tick')
+    parser.add_argument('--paired-chunks', type=int, default=6,
+                        help='section paired: chunks in all (even; half of them real, half 0-compute)')
     parser.add_argument('--experiments', default='everything',
                         help="section experiments: names, 'all' (the runner's) or 'everything'")
     parser.add_argument('--experiments-short', action='store_true', help="the runner's --short runs")
@@ -1381,8 +1462,17 @@ def main():
     result = {'machine': machine_info(), 'load_average_start': load_average(),
               'args': vars(args), 'definitions': DEFINITIONS}
 
+    result['probe_ms'] = {}
+    last = [None]
+
     def section(name):
-        print(f'[bench_all] {name} (load average {load_average()})', file=sys.stderr, flush=True)
+        if last[0] is not None:
+            result['probe_ms'][last[0]].append(round(machine_probe(), 2))
+        last[0] = name.split(' ')[0]
+        probe = machine_probe()
+        result['probe_ms'].setdefault(last[0], []).append(round(probe, 2))
+        print(f'[bench_all] {name} (load average {load_average()}, probe {probe:.1f} ms)',
+              file=sys.stderr, flush=True)
 
     if 'compute' in sections:
         section('compute')
@@ -1448,7 +1538,11 @@ def main():
                 result['realtime']['procs'] = realtime_procs(
                     args.realtime_seconds, max_catch_up=args.sim_max_catch_up)
     if 'floor' in sections:
+        section('floor')
         result['floor'] = floor(args.realtime_seconds, layouts)
+    if 'paired' in sections:
+        section(f'paired ({args.paired_chunks} chunks, {args.realtime_seconds:g} s of each kind)')
+        result['paired'] = paired(args.realtime_seconds, args.paired_chunks)
     if 'experiments' in sections:
         section('experiments')
         import bench_experiments
@@ -1474,6 +1568,8 @@ def main():
                 except (OSError, RuntimeError) as error:
                     result['profile']['py_spy_procs_realtime'] = {'all': {'error': str(error)}}
         result['profile']['load_average'] = load_average()
+    if last[0] is not None:
+        result['probe_ms'][last[0]].append(round(machine_probe(), 2))
     result['load_average_end'] = load_average()
     print_report(result)
     with open(args.output, 'w', encoding='utf-8') as stream:

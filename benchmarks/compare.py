@@ -21,6 +21,9 @@ Sections (bench_all.py's, one process layout: ``inproc``, all nodes in one execu
   realtime     1 kHz for --realtime-seconds: misses, worst 10 s window, jitter, CPU per period
   floor        the same with the computation taken out (LwrPhysics.step only counts, the control
                law returns its first torques) and a bare paced ping-pong: the floor rows of the run
+  paired       realtime and floor's 0-compute row in alternating chunks (bench_all.py section 9:
+               --paired-chunks, --realtime-seconds of each kind), pooled: the ratio of the two
+               measured under the same conditions; issue 13's real-time check uses it when run
   experiments  every experiment with its recording: simulated / wall time (bench_experiments.py)
 
 The table's last column compares the last commit with the first (``x`` = how many times better:
@@ -46,7 +49,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-SECTIONS = ('compute', 'lockstep', 'realtime', 'floor', 'experiments')
+SECTIONS = ('compute', 'lockstep', 'realtime', 'floor', 'paired', 'experiments')
 SHORT_SECTIONS = ('compute', 'lockstep')
 WORKTREE = 'WORKTREE'
 
@@ -112,6 +115,9 @@ def command(section, args, output):
                             '--pingpong-seconds', str(args.lockstep_seconds)]
     if section in ('realtime', 'floor'):
         return bench_all + ['--sections', section, '--realtime-seconds', str(args.realtime_seconds)]
+    if section == 'paired':
+        return bench_all + ['--sections', 'paired', '--realtime-seconds', str(args.realtime_seconds),
+                            '--paired-chunks', str(args.paired_chunks)]
     if section == 'experiments':
         argv = [sys.executable, os.path.join(HERE, 'bench_experiments.py'), *args.experiments.split(','),
                 '--output', output]
@@ -193,6 +199,16 @@ def figures(runs):
         f[f'{label}: jitter p99 ms'] = med(section, *keys, 'jitter', 'p99_ms')
         cpu = med(section, *keys, 'process_cpu_percent')
         f[f'{label}: CPU us/period'] = cpu * 10.0 if cpu is not None else None   # % of a core at 1 kHz
+    f['paired real time: misses %'] = med('paired', 'paired', 'real', 'miss_percent')
+    f['paired floor 0-compute: misses %'] = med('paired', 'paired', 'floor_zero_compute', 'miss_percent')
+    f['paired real time: CPU us/period'] = (lambda c: c * 10.0 if c is not None else None)(
+        med('paired', 'paired', 'real', 'process_cpu_percent'))
+    f['paired floor 0-compute: CPU us/period'] = (lambda c: c * 10.0 if c is not None else None)(
+        med('paired', 'paired', 'floor_zero_compute', 'process_cpu_percent'))
+    f['paired: real time misses / floor 0-compute'] = med('paired', 'paired', 'misses_ratio')
+    probes = [v for rounds in runs.values() for r in rounds
+              for values in (_get(r, 'probe_ms') or {}).values() for v in values]
+    f['machine probe ms'] = _median(probes)
     if f['real time: misses %'] is not None and f['floor 0-compute: misses %']:
         f['real time misses / floor 0-compute'] = f['real time: misses %'] / f['floor 0-compute: misses %']
     else:
@@ -233,6 +249,10 @@ def acceptance(f_first, f_last):
             return None
         return value >= threshold if above else value <= threshold
     rtfs = [v for k, v in f_last.items() if k.startswith('experiment ') and v is not None]
+    # measured paired (the same conditions) where that section ran, else the separate runs
+    real_time_ratio = f_last.get('paired: real time misses / floor 0-compute')
+    if real_time_ratio is None:
+        real_time_ratio = f_last.get('real time misses / floor 0-compute')
     return {
         'plant >= 2.5x faster (physics free)': (ratio('physics step free median us'),
                                                 check(ratio('physics step free median us'), 2.5)),
@@ -242,9 +262,7 @@ def acceptance(f_first, f_last):
                                         check(ratio('lock-step periods/s (1 process)'), 1.5)),
         "nodes' own overhead shrinks": (ratio('nodes own overhead us/period'),
                                         check(ratio('nodes own overhead us/period'), 1.0 + 1e-9)),
-        'real time misses <= 1.5 x floor 0-compute': (f_last.get('real time misses / floor 0-compute'),
-                                                      check(f_last.get('real time misses / floor 0-compute'),
-                                                            1.5, above=False)),
+        'real time misses <= 1.5 x floor 0-compute': (real_time_ratio, check(real_time_ratio, 1.5, above=False)),
         'every experiment faster than real time (rtf recorded > 1)': (
             min(rtfs) if rtfs else None, (min(rtfs) > 1.0) if rtfs else None),
     }
@@ -285,7 +303,8 @@ def main(argv=None):
     parser.add_argument('refs', nargs='+', help=f'commits (first = the reference); {WORKTREE} = this checkout')
     parser.add_argument('--sections', default=','.join(SECTIONS), help=f"comma list of: {', '.join(SECTIONS)}")
     parser.add_argument('--rounds', type=int, default=2, help='rounds of the short sections (compute, lockstep)')
-    parser.add_argument('--long-rounds', type=int, default=1, help='rounds of realtime, floor, experiments')
+    parser.add_argument('--long-rounds', type=int, default=1, help='rounds of realtime, floor, paired, experiments')
+    parser.add_argument('--paired-chunks', type=int, default=6, help='section paired: chunks (half real, half 0-compute)')
     parser.add_argument('--realtime-seconds', type=float, default=60.0)
     parser.add_argument('--lockstep-seconds', type=float, default=4.0)
     parser.add_argument('--periods', type=int, default=5000, help='physics periods timed (compute)')
