@@ -65,6 +65,7 @@ import json
 import os
 import platform
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -418,7 +419,9 @@ class ClockMonitor:
         self.backwards = 0             # /clock going back: a second simulator on this domain
         self.node = node
         if clock:                      # lock-step throughput: no extra joint_states reader
-            node.create_subscription(JointState, topic, self._on_clock, QoSProfile(depth=1000))
+            # raw: the stamp read from the CDR bytes (the observer deserializing a JointState per
+            # period loaded the loop it measures, ~5 % of a core here)
+            node.create_subscription(JointState, topic, self._on_clock, QoSProfile(depth=1000), raw=True)
         node.create_subscription(Float64, '/lwr_sim/real_time_factor', self._on_rtf, 10)
         if count_torques:
             node.create_subscription(Float64MultiArray, '/motor_torques', self._on_torques,
@@ -427,8 +430,14 @@ class ClockMonitor:
             from rcl_interfaces.msg import Log
             node.create_subscription(Log, '/rosout', self._on_log, QoSProfile(depth=100))
 
-    def _on_clock(self, msg):
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    def _on_clock(self, data):
+        # CDR: a 4-byte encapsulation header (byte 1: 1 = little endian), then header.stamp's
+        # int32 sec and uint32 nanosec; a message object (a caller's) read as it is
+        if isinstance(data, bytes):
+            sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+        else:
+            sec, nanosec = data.header.stamp.sec, data.header.stamp.nanosec
+        stamp = sec * 1_000_000_000 + nanosec
         if self.last_stamp_ns is not None and stamp < self.last_stamp_ns:
             self.backwards += 1
         self.last_stamp_ns = stamp
