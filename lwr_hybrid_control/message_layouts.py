@@ -93,6 +93,7 @@ class MessageLayout:
         self._stamps = set()
         self._constants, self.padding = [], []       # (index in the tuple, bytes); (offset, size)
         self._before = []                # per slot: the constant items written before it
+        widths = []                      # per slot: how many numbers it holds
         fmt, before, index, offset = ['<'], [], 0, 0
         for item in writer.items:
             if item[0] == 'padding':
@@ -114,10 +115,12 @@ class MessageLayout:
                 if code == 'iI':
                     self._stamps.add(name)
                 self._before.append(tuple(before))
+                widths.append(width)
                 before = []
                 index += width
                 offset += size
         self._after = tuple(before)
+        self._widths = tuple(widths)
         self._struct = struct.Struct(''.join(fmt))
         self.size = self._struct.size
         self._check(fill, 4 * writer.empty_sequences + 7)
@@ -146,9 +149,16 @@ class MessageLayout:
                              f'({len(ours)} bytes against {len(ours) + extra})')
 
     def encode(self, *groups):
-        """The message's CDR bytes, each slot's numbers (``groups``, in slot order) in place."""
+        """The message's CDR bytes, each slot's numbers (``groups``, in slot order) in place.
+        ValueError for another number of groups or a group of another length than its slot's (a
+        short group beside a long one would otherwise shift numbers into the next slot)."""
+        if len(groups) != len(self._widths):
+            raise ValueError(f'{self.message_type.__name__}: {len(groups)} groups of numbers for '
+                             f'{len(self._widths)} slots')
         args = []
-        for before, group in zip(self._before, groups):
+        for before, group, width in zip(self._before, groups, self._widths):
+            if len(group) != width:
+                raise ValueError(f'{self.message_type.__name__}: {len(group)} numbers for a slot of {width}')
             args += before
             args += group
         args += self._after

@@ -170,6 +170,23 @@ def test_anything_else_is_left_to_rclpy():
     assert ft.decode(serialize_message(other)) is not None
 
 
+def test_numbers_that_do_not_fit_the_slots_are_refused_not_shifted():
+    """A group shorter than its slot beside one longer by as much has the right total count:
+    packed as it came, its numbers would land in the next slot (a velocity read as a position)."""
+    layout = message_layouts.joint_state(JOINTS)
+    stamp, seven = (1, 2), [0.5] * 7
+    good = layout.encode(stamp, seven, seven, seven)
+    assert layout.decode(good) is not None
+    for groups in ((stamp, [0.5] * 6, [0.5] * 8, seven),     # the same total, shifted
+                   (stamp, seven, seven, [0.5] * 6),         # one short
+                   (stamp, seven, seven),                    # a slot missing
+                   (stamp, seven, seven, seven, seven)):     # one too many
+        with pytest.raises(ValueError, match='JointState'):
+            layout.encode(*groups)
+    with pytest.raises(ValueError, match='2 numbers for a slot of 6'):
+        message_layouts.wrench_stamped('f').encode(stamp, [1.0, 2.0])
+
+
 def test_a_layout_that_is_not_rclpys_is_refused_when_built():
     """Built against rclpy's serialization: a slot the message does not carry there (a stamp not
     written into the message), a wrong alignment or a missing field is refused."""
