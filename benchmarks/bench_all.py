@@ -191,16 +191,28 @@ def rss_mb(pid='self'):
     return None
 
 
-def _system_jiffies():
-    with open('/proc/stat', encoding='utf-8') as stream:
-        values = [int(v) for v in stream.readline().split()[1:]]
-    idle = values[3] + (values[4] if len(values) > 4 else 0)
-    return sum(values[:8]), idle
+def _other_processes_cpu(exclude):
+    """{pid: CPU seconds (utime + stime)} of every process but ``exclude``. Per process the
+    kernel's precise run time, not /proc/stat's per-tick samples: a 1 kHz loop that sleeps in
+    step with the scheduler tick is seen idle at every tick and the machine-wide figure misses
+    it (read here: 2 % busy beside 59 % used by the benchmark)."""
+    out = {}
+    tick = os.sysconf('SC_CLK_TCK')
+    for name in os.listdir('/proc'):
+        if not name.isdigit() or int(name) in exclude:
+            continue
+        try:
+            with open(f'/proc/{name}/stat', encoding='utf-8') as stream:
+                fields = stream.read().rsplit(')', 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        out[int(name)] = (int(fields[11]) + int(fields[12])) / tick
+    return out
 
 
 class CpuMeter:
-    """Machine-wide CPU use over an interval and how much of it was not ours (the other
-    engineers' load on the shared cores), in % of one core."""
+    """CPU use over an interval: ours (this process and ``pids``) and everybody else's (the
+    other engineers' load on the shared cores), in % of one core."""
 
     def __init__(self, pids=()):
         self.pids = list(pids)
@@ -213,20 +225,24 @@ class CpuMeter:
             total += cpu or 0.0
         return total
 
+    def _exclude(self):
+        return {os.getpid(), *[int(p) for p in self.pids]}
+
     def start(self):
-        self._t0, self._jiffies0, self._ours0 = time.monotonic(), _system_jiffies(), self._ours()
+        self._t0, self._ours0 = time.monotonic(), self._ours()
+        self._others0 = _other_processes_cpu(self._exclude())
 
     def result(self):
         wall = time.monotonic() - self._t0
-        total1, idle1 = _system_jiffies()
-        total0, idle0 = self._jiffies0
-        cpus = os.cpu_count() or 1
-        busy = (total1 - total0 - (idle1 - idle0)) / max(1, total1 - total0) * cpus * 100.0
+        others1 = _other_processes_cpu(self._exclude())
+        # processes that ended in between are not counted; new ones from their start
+        others = sum(v - self._others0.get(pid, 0.0) for pid, v in others1.items())
         ours = (self._ours() - self._ours0) / wall * 100.0 if wall > 0 else None
-        return {'machine_busy_percent_of_one_core': round(busy, 1),
+        others = others / wall * 100.0 if wall > 0 else None
+        return {'machine_busy_percent_of_one_core': round(ours + others, 1) if ours is not None else None,
                 'ours_percent_of_one_core': round(ours, 1) if ours is not None else None,
-                'others_percent_of_one_core': round(busy - ours, 1) if ours is not None else None,
-                'cores': cpus}
+                'others_percent_of_one_core': round(others, 1) if others is not None else None,
+                'cores': os.cpu_count() or 1}
 
 
 def _proc_cpu_seconds(pid):
