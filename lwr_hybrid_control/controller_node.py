@@ -448,7 +448,8 @@ class ControllerNode(Node):
         # receipt time on the control loop's time base: the latest joint state's time (free,
         # and immune to a sensor driver stamping on another clock); the node clock before that
         received = self._state_time if self._state_time is not None else self._now()
-        self._core.set_measured_wrench(np.array(wrench), received)
+        # (checked: six finite floats within the sensor's range, a finite time)
+        self._core.set_measured_wrench(np.array(wrench, dtype=float), float(received), checked=True)
         self._ft_seen = True
 
     def _goal_frame(self, msg, kind):

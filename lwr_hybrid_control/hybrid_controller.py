@@ -839,11 +839,17 @@ class HybridController:
                              f"compliant_frame_reference 'task_start' the frame sits at the TCP where the task "
                              f"starts, not known yet; give it in the base frame or after the start")
 
-    def set_measured_wrench(self, wrench, time):
+    def set_measured_wrench(self, wrench, time, checked=False):
         """F/T reading (sensor frame ``lwr_ft_sensor``, about its origin) and its time [s]; the
-        force law uses it low-passed at ``wrench_filter_cutoff`` (measurement_filter)."""
-        w = spatial.as_finite_vector(wrench, 6, 'measured wrench')
-        t = _scalar(time, 'measured wrench time')
+        force law uses it low-passed at ``wrench_filter_cutoff`` (measurement_filter).
+        ``checked=True``: the caller has checked them (the controller node: a float array of 6
+        finite values and a finite time), so they are not checked again; else ValueError for a
+        wrong length, NaN/Inf or a time that is not a finite number."""
+        if checked:
+            w, t = wrench, time
+        else:
+            w = spatial.as_finite_vector(wrench, 6, 'measured wrench')
+            t = _scalar(time, 'measured wrench time')
         dt = 0.0 if self._measured_time is None else min(max(t - self._measured_time, 0.0), MAX_STEP_DT)
         self._measured_sensor = self._wrench_filter.update(w, dt)
         self._measured_time = t

@@ -869,9 +869,10 @@ def test_torque_is_the_sum_of_the_impedance_and_force_torques(robot):
 
 
 def test_a_checked_step_is_the_step_and_an_unchecked_one_still_refuses(robot):
-    """step(..., checked=True) (the controller node's call: it has checked θ, θ̇ and the time)
-    skips only the input checks: the same inputs give the same torques bit for bit; the public
-    step still refuses a wrong length or NaN and holds the last torque."""
+    """step(..., checked=True) and set_measured_wrench(..., checked=True) (the controller node's
+    calls: it has checked θ, θ̇, the wrench and the times) skip only the input checks: the same
+    inputs give the same torques bit for bit; the public calls still refuse a wrong length or NaN
+    (the step holds the last torque, the wrench the last reading)."""
     theta = equilibrium(robot)
     rng = np.random.default_rng(11)
     a, b = (make(robot, selection_vector=[0, 0, 1, 0, 0, 0]) for _ in range(2))
@@ -882,8 +883,19 @@ def test_a_checked_step_is_the_step_and_an_unchecked_one_still_refuses(robot):
         if k == 20:
             for controller in (a, b):
                 controller.set_goal_wrench([0, 0, 10.0, 0, 0, 0])
+        if k >= 50:                                  # fresh readings from here, pressing harder
+            wrench = np.array([0.1, -0.2, 3.0 + 0.05 * k, 0.01, 0.0, -0.02])
+            a.set_measured_wrench(wrench.tolist(), k * DT)
+            b.set_measured_wrench(wrench, k * DT, checked=True)
         np.testing.assert_array_equal(a.step(q, q_dot, k * DT), b.step(q, q_dot, k * DT, checked=True))
     last = b.step(q, q_dot, 200 * DT, checked=True)
+    np.testing.assert_array_equal(a.step(q, q_dot, 200 * DT), last)
     for bad in (np.full(6, 0.1), np.full(7, np.nan)):
         np.testing.assert_array_equal(b.step(bad, q_dot, 201 * DT), last)
     assert b.fault_count == 2 and a.fault_count == 0
+    for bad_wrench, bad_time in ((np.full(5, 1.0), 0.2), ([0, 0, np.nan, 0, 0, 0], 0.2), (np.zeros(6), np.inf)):
+        with pytest.raises(ValueError):
+            b.set_measured_wrench(bad_wrench, bad_time)
+    # nothing refused entered: b goes on as a, which never saw the bad calls
+    np.testing.assert_array_equal(a.step(q, q_dot, 202 * DT), b.step(q, q_dot, 202 * DT, checked=True))
+    np.testing.assert_array_equal(a.measured_wrench_compliant, b.measured_wrench_compliant)
