@@ -32,8 +32,8 @@ The JSON (--output) holds every subprocess's full result per commit and round.
 
 Figures depend on the machine's load: the load average before each run is in the JSON; leave the
 machine otherwise idle (2 cores: any other load shows in the real-time misses). A full run with
-the defaults takes ~14 min for two commits (realtime 60 s + floor 2 x 60 s per commit, the
-experiments at full length).
+the defaults takes ~20-25 min for two commits (realtime 60 s + floor 2 x 60 s + paired 2 x 60 s
+per commit, the experiments at full length); --sections picks fewer.
 """
 import argparse
 import contextlib
