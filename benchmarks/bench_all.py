@@ -197,16 +197,11 @@ def _other_processes_cpu(exclude):
     step with the scheduler tick is seen idle at every tick and the machine-wide figure misses
     it (read here: 2 % busy beside 59 % used by the benchmark)."""
     out = {}
-    tick = os.sysconf('SC_CLK_TCK')
     for name in os.listdir('/proc'):
-        if not name.isdigit() or int(name) in exclude:
-            continue
-        try:
-            with open(f'/proc/{name}/stat', encoding='utf-8') as stream:
-                fields = stream.read().rsplit(')', 1)[1].split()
-        except (OSError, IndexError):
-            continue
-        out[int(name)] = (int(fields[11]) + int(fields[12])) / tick
+        if name.isdigit() and int(name) not in exclude:
+            cpu = _proc_cpu_seconds(name)
+            if cpu is not None:                 # (gone meanwhile)
+                out[int(name)] = cpu
     return out
 
 
@@ -569,7 +564,7 @@ def deadline_analysis(wall, stamp_s, period=PERIOD, late=LATE, window_s=WINDOW):
     offset = wall - t
     lateness = offset - forward_min(offset, BASELINE_SAMPLES)
     late_mask = lateness > late
-    scheduled = int(round(wall[-1] / period)) + 1
+    scheduled = int(round(wall[-1] / period)) + 1        # wall-clock periods of the run
     simulated = int(round(t[-1] / period)) + 1
     dropped = max(0, scheduled - simulated)
     misses = int(late_mask.sum()) + dropped
@@ -600,6 +595,7 @@ def deadline_analysis(wall, stamp_s, period=PERIOD, late=LATE, window_s=WINDOW):
         'late_more': int(np.sum(lateness > 2 * period)),
         'dropped_periods': dropped,
         'unobserved_periods': unobserved,
+        'wall_clock_periods': scheduled,
         'miss_fraction': misses / scheduled,
         'miss_percent': 100.0 * misses / scheduled,
         'worst_window_miss_percent': (100.0 * max(w['miss_fraction'] for w in windows)
@@ -1265,7 +1261,7 @@ def floor(seconds, layouts):
 def _pooled(runs):
     """Misses and wall-clock periods of ``runs`` (deadline analyses) summed, with the CPU."""
     misses = sum(r['deadline_misses'] for r in runs)
-    scheduled = sum(int(round(r['wall_seconds'] / PERIOD)) + 1 for r in runs)
+    scheduled = sum(r['wall_clock_periods'] for r in runs)
     cpu = [r.get('process_cpu_percent') for r in runs if r.get('process_cpu_percent') is not None]
     return {'chunks': len(runs), 'deadline_misses': misses, 'wall_clock_periods': scheduled,
             'dropped_periods': sum(r['dropped_periods'] for r in runs),

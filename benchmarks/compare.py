@@ -168,6 +168,11 @@ def _median(values):
     return float(np.median(values)) if values else None
 
 
+def _us_per_period(cpu_percent):
+    """CPU µs per 1 ms period from % of a core (None stays None)."""
+    return cpu_percent * 10.0 if cpu_percent is not None else None
+
+
 def figures(runs):
     """{row: value} of one commit from its runs {section: [result per round]} (medians over rounds)."""
     f = {}
@@ -197,13 +202,11 @@ def figures(runs):
         f[f'{label}: misses %'] = med(section, *keys, 'miss_percent')
         f[f'{label}: worst 10 s %'] = med(section, *keys, 'worst_window_miss_percent')
         f[f'{label}: jitter p99 ms'] = med(section, *keys, 'jitter', 'p99_ms')
-        cpu = med(section, *keys, 'process_cpu_percent')
-        f[f'{label}: CPU us/period'] = cpu * 10.0 if cpu is not None else None   # % of a core at 1 kHz
+        f[f'{label}: CPU us/period'] = _us_per_period(med(section, *keys, 'process_cpu_percent'))
     f['paired real time: misses %'] = med('paired', 'paired', 'real', 'miss_percent')
     f['paired floor 0-compute: misses %'] = med('paired', 'paired', 'floor_zero_compute', 'miss_percent')
-    f['paired real time: CPU us/period'] = (lambda c: c * 10.0 if c is not None else None)(
-        med('paired', 'paired', 'real', 'process_cpu_percent'))
-    f['paired floor 0-compute: CPU us/period'] = (lambda c: c * 10.0 if c is not None else None)(
+    f['paired real time: CPU us/period'] = _us_per_period(med('paired', 'paired', 'real', 'process_cpu_percent'))
+    f['paired floor 0-compute: CPU us/period'] = _us_per_period(
         med('paired', 'paired', 'floor_zero_compute', 'process_cpu_percent'))
     f['paired: real time misses / floor 0-compute'] = med('paired', 'paired', 'misses_ratio')
     probes = [v for rounds in runs.values() for r in rounds

@@ -39,10 +39,9 @@ from lwr_hybrid_control.hybrid_controller import (IMPEDANCE_RAMP_TIME_MAX, MAX_T
                                                   HybridController)
 from lwr_hybrid_control.joint_elasticity import joint_stiffness_problem
 from lwr_hybrid_control.kinestatic import LENGTH_SCALE_RANGE
-from lwr_hybrid_control.robot import TCP_FRAME, RobotModel
+from lwr_hybrid_control.robot import SENSOR_FRAME, TCP_FRAME, RobotModel
 
 BASE_FRAME = 'lwr_base_link'
-SENSOR_FRAME = 'lwr_ft_sensor'       # the F/T readings' frame (ft_sensor/wrench)
 # Plausibility of a joint state (motor side theta, theta_dot): no joint of this arm is more than one
 # turn from zero (the URDF's ranges are +-170 deg at most; theta differs from the link angle by the
 # joint deflection, < 0.04 rad), nor turns at 100 rad/s (the LWR4's rated speeds are 1.9-3.6 rad/s).
@@ -311,7 +310,7 @@ class ControllerNode(Node):
         self._layout_joints = message_layouts.joint_state(self._robot.joint_names)
         self._layout_ft = message_layouts.wrench_stamped(SENSOR_FRAME)
         self._joint_slots = tuple(self._layout_joints.slices[name] for name in ('stamp', 'position', 'velocity'))
-        self._ft_slots = tuple(self._layout_ft.slices[name] for name in ('stamp', 'wrench'))
+        self._ft_wrench = self._layout_ft.slices['wrench']
         pose, wrench = message_layouts.pose_stamped(BASE_FRAME), message_layouts.wrench_stamped(COMPLIANT_FRAME)
         self._inspection = [
             (Listened(publisher), publisher, layout, numbers, attribute)
@@ -428,7 +427,7 @@ class ControllerNode(Node):
     def _on_wrench(self, msg):
         values, msg = self._read(msg, self._layout_ft, 'measured wrench')
         if values is not None:                   # the sensor's frame (the layout's constant)
-            wrench = values[self._ft_slots[1]]
+            wrench = values[self._ft_wrench]
         elif msg is None:
             return
         elif msg.header.frame_id != SENSOR_FRAME:

@@ -33,7 +33,6 @@ class LowPass:
         self._change = np.zeros(size)
         self._started = False
         self._dt = None
-        self._a = 1.0
         self.set_cutoff(cutoff)
 
     @property
@@ -62,8 +61,8 @@ class LowPass:
             return y
         if dt != self._dt:                    # one exp per change of dt (constant at 1 kHz)
             self._dt = dt
-            self._a = 1.0 - math.exp(-2.0 * math.pi * self._cutoff * dt) if dt > 0.0 else 0.0
-            self._gain = np.array(self._a)    # a 0-d array: the same float64, no scalar conversion per call
+            # a 0-d array: the same float64, no scalar conversion per call
+            self._gain = np.array(1.0 - math.exp(-2.0 * math.pi * self._cutoff * dt) if dt > 0.0 else 0.0)
         change = self._change
         np.subtract(x, y, out=change)
         change *= self._gain

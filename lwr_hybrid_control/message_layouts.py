@@ -95,18 +95,31 @@ class MessageLayout:
         self._before = []                # per slot: the constant items written before it
         widths = []                      # per slot: how many numbers it holds
         fmt, before, index, offset = ['<'], [], 0, 0
+        joined = False                   # the last item was a constant: the next one joins it
         for item in writer.items:
             if item[0] == 'padding':
                 fmt.append(f'{item[1]}x')
                 self.padding.append((offset, item[1]))
                 offset += item[1]
+                joined = False
             elif item[0] == 'constant':
-                fmt.append(f'{len(item[1])}s')
-                self._constants.append((index, item[1]))
-                before.append(item[1])
-                index += 1
+                # consecutive constants are one item (a JointState's 18 before its positions:
+                # one bytes object packed and compared per period instead of 18)
+                if joined:
+                    data = self._constants[-1][1] + item[1]
+                    fmt[-1] = f'{len(data)}s'
+                    self._constants[-1] = (index - 1, data)
+                    before[-1] = data
+                else:
+                    data = item[1]
+                    fmt.append(f'{len(data)}s')
+                    self._constants.append((index, data))
+                    before.append(data)
+                    index += 1
                 offset += len(item[1])
+                joined = True
             else:
+                joined = False
                 _, name, code = item
                 size = struct.calcsize('<' + code)
                 width = len(struct.unpack('<' + code, bytes(size)))
