@@ -1182,7 +1182,7 @@ class HybridController:
         if self._deflection is None:
             q_bar = robot.q_bar(theta)
         else:
-            q_bar = robot.q_bar(theta, theta - (_TWO * self._deflection - self._deflection_prev))
+            q_bar = robot.q_bar_owned(theta, theta - (_TWO * self._deflection - self._deflection_prev))
         robot.update(q_bar, gravity_is_current=True)
         deflection = theta - q_bar
         self._deflection_prev = deflection if self._deflection is None else self._deflection

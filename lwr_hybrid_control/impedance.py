@@ -62,10 +62,11 @@ def pose_error(p, R, p_d, R_d):
     error quaternion (ε its vector part, η its scalar part) to first order, and like it always
     takes the short way; K_x e_o is therefore a restoring moment towards R_d.
     """
-    x_tilde = np.empty(6)
-    np.subtract(p, p_d, out=x_tilde[:3])
-    x_tilde[3:] = pin.log3(R.dot(R_d.T))             # ndarray.dot: the @ gufunc's BLAS call, cheaper
-    return x_tilde
+    e0, e1, e2 = pin.log3(R.dot(R_d.T)).tolist()     # ndarray.dot: the @ gufunc's BLAS call, cheaper
+    # p − p_d on plain floats (the same IEEE subtractions; numpy's call overhead is most of its cost)
+    x, y, z = p.tolist()
+    x_d, y_d, z_d = p_d.tolist()
+    return np.array((x - x_d, y - y_d, z - z_d, e0, e1, e2))
 
 
 def matrix_sqrt_spd(A):

@@ -10,8 +10,9 @@ of mass are also exposed so that the controller can remove the tool's weight fro
 reading (DESIGN.md: a hanging tool reads its weight).
 
 ``update(q)`` is the 1 kHz hot path: one Pinocchio pass per quantity, results cached on the
-object (``p``/``R`` are views into one preallocated transform, ``J``, ``g``, ``M_inv`` are
-replaced by each update; copy what you need to keep across updates).
+object (``p``/``R`` are views of the TCP frame's placement in the hot-path data, overwritten in
+place by each update; ``J``, ``g``, ``M_inv`` are replaced by each update; copy what you need to
+keep across updates).
 """
 import math
 import xml.etree.ElementTree as ElementTree
@@ -127,11 +128,13 @@ class RobotModel:
         else:
             raise ValueError(f'{tcp_frame!r} and {sensor_frame!r} must be on the same body')
 
-        # cached results of update(q) (overwritten in place by every update)
+        # cached results of update(q) (overwritten in place by every update): p and R are views of
+        # the TCP frame's placement in self.data, which update() recomputes in place (no copy per
+        # period); identity until the first update
         self.q = np.full(self.n, np.nan)
-        self._T_tcp = np.eye(4)
-        self.p = self._T_tcp[:3, 3]          # views into the cached homogeneous transform
-        self.R = self._T_tcp[:3, :3]
+        self.data.oMf[self._tcp_id] = pin.SE3.Identity()
+        placement = self.data.oMf[self._tcp_id]
+        self.p, self.R = placement.translation, placement.rotation
         self.J = np.zeros((6, self.n))
         self.g = np.zeros(self.n)
         self.M_inv = np.zeros((self.n, self.n))
@@ -163,6 +166,11 @@ class RobotModel:
         """
         theta = np.asarray(theta, dtype=float)
         q = np.array(theta if q_init is None else q_init, dtype=float)   # never the caller's array
+        return self.q_bar_owned(theta, q, tol, max_iter)
+
+    def q_bar_owned(self, theta, q, tol=1e-10, max_iter=10):
+        """:meth:`q_bar` for the hot path: ``theta`` a float array (n,), the start ``q`` a float
+        array (n,) the caller gives away (it may be returned as q̄ itself; no copy)."""
         model, data, K_inv = self.model, self.data, self.K_inv
         tol_sq = tol * tol
         step_sq = np.inf
@@ -191,7 +199,7 @@ class RobotModel:
         # M(q) into data.M; in the WORLD convention CRBA's forward pass is computeJointJacobians'
         # (the joints' placements data.oMi and Jacobians data.J, bit for bit): one pass less
         pin.crba(model, data, q, pin.Convention.WORLD)
-        self._T_tcp[:] = pin.updateFramePlacement(model, data, self._tcp_id).homogeneous
+        pin.updateFramePlacement(model, data, self._tcp_id)   # p, R: views of this placement
         self.J = pin.getFrameJacobian(model, data, self._tcp_id, pin.LOCAL_WORLD_ALIGNED)
         pin.cholesky.decompose(model, data)                 # M = U D Uᵀ
         self.M_inv = pin.cholesky.computeMinv(model, data)
