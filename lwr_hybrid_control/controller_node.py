@@ -321,7 +321,7 @@ class ControllerNode(Node):
                 (self._filtered_wrench_pub, wrench, _wrench_numbers, 'filtered_wrench'),
                 (self._measured_pub, wrench, _wrench_numbers, 'measured_wrench_compliant'))]
         self.get_logger().info(
-            f'controller ready: '
+            'controller ready: '
             + (f'task_twists={list(config.task_twists)}, ' if config.task_twists
                else f'selection_vector={list(config.selection_vector)}, ')
             + f'compliant_frame={list(config.compliant_frame)} ({config.compliant_frame_reference})')
