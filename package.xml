@@ -30,6 +30,8 @@
   <exec_depend>python3-mujoco</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- the experiments' MCAP recordings and the live view; rosdep.yaml maps it to pip -->
+  <exec_depend>python3-foxglove-sdk</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

@@ -8,3 +8,11 @@ python3-mujoco:
   ubuntu:
     pip:
       packages: [mujoco==4.0.1]
+# the experiments' MCAP writer and the live view (Foxglove SDK)
+python3-foxglove-sdk:
+  debian:
+    pip:
+      packages: [foxglove-sdk==0.30.3]
+  ubuntu:
+    pip:
+      packages: [foxglove-sdk==0.30.3]
