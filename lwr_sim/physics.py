@@ -97,6 +97,7 @@ _PARKED_Z = -50.0           # where a disabled plate is parked (m)
 _MOTOR_GROUP = 0
 _BRAKE_GROUP = 1
 VISUAL_GROUP = 2            # geom group of the render-only URDF visuals
+_NO_SENSORS = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
 FLANGE_BODY = 'lwr_flange'
 DISTURBANCE_POINTS = ('tcp', 'flange')
 # Friction rows of the ball/plate contact (see the module docstring, "Contact model"): their own
@@ -660,6 +661,7 @@ class LwrPhysics:
         self._single_stage = self.config.integrator != 'rk4'
         self._centred_torque_step = True
         self._motor_ctrl = self.data.ctrl[self._motor_ids]          # a view (slice)
+        self._opt = m.opt
         self._scratch = mujoco.MjData(m)
         self._tcp_jacp = np.zeros((3, m.nv))
         self._tcp_jacr = np.zeros((3, m.nv))
@@ -930,36 +932,46 @@ class LwrPhysics:
         m, d = self.model, self.data
         substeps = self.config.physics_substeps
         motor = self._motor_ctrl
-        if self._single_stage:
-            if not self._brakes:
-                # semi-implicit Euler's first velocity update is the impulse over [t - h/2, t + h/2]:
-                # half of it the old torque's, half the new one's (without, the new torque acts h/2
-                # early: a first-order error, docs/integration.md)
-                motor += tau
-                motor *= 0.5
-            # data holds the evaluation of this state (the last step's, reset, a setter's): its
-            # position and velocity stages do not depend on the torques, so the first sub-step only
-            # needs the acceleration stage with them (mj_step2: actuation, constraints, integration)
-            if self._disturbance is not None:
-                self._update_xfrc()
-            mujoco.mj_step2(m, d)
-            if not self._brakes:
-                motor[:] = tau
-            if self._disturbance is None:
-                if substeps > 1:
-                    mujoco.mj_step(m, d, substeps - 1)
-            else:
-                for _ in range(substeps - 1):       # the push follows the TCP sub-step by sub-step
-                    mujoco.mj_step1(m, d)
-                    self._update_xfrc()
-                    mujoco.mj_step2(m, d)
-        else:                                       # RK4: its stages are evaluations of their own
-            if not self._brakes:
-                motor[:] = tau
-            for _ in range(substeps):
+        # the sub-steps' sensor stages are not published: the F/T sensor is an acceleration-stage
+        # sensor (mj_rnePostConstraint per evaluation), and mj_forward below computes the sensors of
+        # the new state from that state alone (the same numbers with or without these)
+        opt = self._opt
+        flags = opt.disableflags
+        opt.disableflags = flags | _NO_SENSORS
+        try:
+            if self._single_stage:
+                if not self._brakes:
+                    # semi-implicit Euler's first velocity update is the impulse over
+                    # [t - h/2, t + h/2]: half of it the old torque's, half the new one's (without,
+                    # the new torque acts h/2 early: a first-order error, docs/integration.md)
+                    motor += tau
+                    motor *= 0.5
+                # data holds the evaluation of this state (the last step's, reset, a setter's):
+                # its position and velocity stages do not depend on the torques, so the first
+                # sub-step only needs the acceleration stage with them (mj_step2: actuation,
+                # constraints, integration)
                 if self._disturbance is not None:
                     self._update_xfrc()
-                mujoco.mj_step(m, d)
+                mujoco.mj_step2(m, d)
+                if not self._brakes:
+                    motor[:] = tau
+                if self._disturbance is None:
+                    if substeps > 1:
+                        mujoco.mj_step(m, d, substeps - 1)
+                else:
+                    for _ in range(substeps - 1):   # the push follows the TCP sub-step by sub-step
+                        mujoco.mj_step1(m, d)
+                        self._update_xfrc()
+                        mujoco.mj_step2(m, d)
+            else:                                   # RK4: its stages are evaluations of their own
+                if not self._brakes:
+                    motor[:] = tau
+                for _ in range(substeps):
+                    if self._disturbance is not None:
+                        self._update_xfrc()
+                    mujoco.mj_step(m, d)
+        finally:
+            opt.disableflags = flags
         # sensors, kinematics and tendon values of the new state (the one published); also the
         # position and velocity stages the next step starts from
         mujoco.mj_forward(m, d)
