@@ -682,6 +682,9 @@ class LwrPhysics:
         self._qpos, self._qvel = d.qpos, d.qvel
         self._tendon_length = d.ten_length[self._tendon_ids]
         self._tendon_velocity = d.ten_velocity[self._tendon_ids]
+        # K and D of Eq. 3: views of the model's (set_joint_elasticity writes there)
+        self._stiffness_view = m.tendon_stiffness[self._tendon_ids]
+        self._damping_view = m.tendon_damping[self._tendon_ids]
         self._tau_J_now = np.zeros(N_JOINTS)
         self._tau_J_damping = np.zeros(N_JOINTS)
         self._weight_world, self._weight_config = None, None
@@ -1018,10 +1021,9 @@ class LwrPhysics:
         """Eq. 3 into a preallocated array (``tau_J``'s numbers), returned: MuJoCo's tendon length
         and velocity of the evaluated state are theta - q and theta_dot - q_dot exactly (one
         subtraction each, coefficients +-1)."""
-        m = self.model
         tau, damping = self._tau_J_now, self._tau_J_damping
-        np.multiply(m.tendon_stiffness[self._tendon_ids], self._tendon_length, out=tau)
-        np.multiply(m.tendon_damping[self._tendon_ids], self._tendon_velocity, out=damping)
+        np.multiply(self._stiffness_view, self._tendon_length, out=tau)
+        np.multiply(self._damping_view, self._tendon_velocity, out=damping)
         tau += damping
         return tau
     def _evaluate(self):

@@ -35,6 +35,7 @@ _COUNTED = slice(0, 13)                     # the F/T reading and theta: rounded
 _SAMPLE_SIZE = 27
 MAX_DELAY = 100                    # control periods (0.1 s at 1 kHz: far beyond any bus)
 MAX_SEED = 2 ** 31 - 1
+_NORMAL_BLOCK = 64                 # periods of normals drawn at once
 # Field name -> length (0 = scalar) of the sensor parameters of SimConfig / config/sim.yaml
 VECTOR_FIELDS = {'ft_noise_std': 6, 'ft_resolution': 6, 'ft_bias': 6, 'ft_bias_drift': 6,
                  'encoder_resolution': N_JOINTS, 'joint_torque_noise_std': N_JOINTS}
@@ -125,8 +126,12 @@ class SensorModel:
         # the 19 normals of a period times their scales in one product: F/T noise, bias drift
         # step, joint torque noise
         self._noise_scale = np.concatenate([self.noise_std, self._drift_step, self.torque_noise_std])
-        # state, preallocated, with the views the hot path uses made once (it allocates nothing)
-        self._normals = np.zeros(19)
+        # state, preallocated, with the views the hot path uses made once (it allocates nothing);
+        # the normals are drawn _NORMAL_BLOCK periods at a time (one generator call; the generator
+        # fills its output in order, so row k is the k-th period's 19 normals as drawn one by one)
+        self._normal_block = np.zeros((_NORMAL_BLOCK, 19))
+        self._normal_rows = list(self._normal_block)
+        self._normal_next = _NORMAL_BLOCK       # none left: the first period draws a block
         self._scaled = np.zeros(19)
         self._scaled_noise, self._scaled_drift, self._scaled_torque = (
             self._scaled[0:6], self._scaled[6:12], self._scaled[12:19])
@@ -137,14 +142,14 @@ class SensorModel:
         self._uncounted = np.zeros(13)          # F/T reading before the tare and theta, unrounded
         self._uncounted_wrench, self._uncounted_theta = self._uncounted[_WRENCH], self._uncounted[_THETA]
         self._drift = np.zeros(6)               # scratch
-        self._theta_prev = np.zeros(N_JOINTS)
-        self._ring = np.zeros((self.delay + 1, _SAMPLE_SIZE))
+        # the delay line: a period's sample is measured into its slot (the oldest one), the output
+        # is the slot written `delay` periods ago; at least two slots, so that the last sample's
+        # theta (the difference quotient's previous count) is still there while the new one is made
+        self._ring = np.zeros((max(self.delay + 1, 2), _SAMPLE_SIZE))
         self._ring_rows = list(self._ring)      # a view per slot
-        self._head = 0
-        self._new = np.zeros(_SAMPLE_SIZE)
-        self._new_counted, self._new_wrench, self._new_theta, self._new_theta_dot, self._new_tau = (
-            self._new[_COUNTED], self._new[_WRENCH], self._new[_THETA], self._new[_THETA_DOT],
-            self._new[_TAU])
+        self._slot_views = [(row[_COUNTED], row[_WRENCH], row[_THETA], row[_THETA_DOT], row[_TAU])
+                            for row in self._ring_rows]
+        self._head = 0                          # the slot the next sample goes to
         self.output = self._ring[0]             # the sample that reaches the controller now
         self.samples = 0
 
@@ -167,26 +172,26 @@ class SensorModel:
         settled on ``wrench``, the bias at ``ft_bias`` (tared away if ``ft_tare_at_start``),
         zero differentiated velocity, the delay line filled with this first sample."""
         self._rng = np.random.default_rng(self.seed)
+        self._normal_next = _NORMAL_BLOCK
         self.bias[:] = self.initial_bias
         self._filtered[:] = wrench
         self.tare_offset[:] = 0.0
         if self.tare_at_start:
             self.tare()
-        self._theta_prev[:] = self._quantize_theta(np.asarray(theta, dtype=float))
         self.samples = 0
-        self._measure(wrench, theta, theta_dot, tau_J, first=True)
-        self._ring[:] = self._new
+        self._measure(wrench, theta, theta_dot, tau_J, 0, first=True)
+        self._ring[1:] = self._ring[0]
         self._head = 0
         self.output = self._ring[0]
 
     def sample(self, wrench, theta, theta_dot, tau_J):
         """One control period: measure the truth given, push it into the delay line; ``output``
         is then the sample of ``measurement_delay`` periods ago."""
-        self._measure(wrench, theta, theta_dot, tau_J)
+        head = self._head
+        self._measure(wrench, theta, theta_dot, tau_J, head)
         rows = self._ring_rows
-        rows[self._head][:] = self._new
-        self._head = (self._head + 1) % len(rows)
-        self.output = rows[self._head]          # oldest slot: written `delay` periods ago
+        self._head = (head + 1) % len(rows)
+        self.output = rows[head - self.delay]   # written `delay` periods ago (negative: from the end)
         self.samples += 1
 
     def tare(self):
@@ -208,24 +213,23 @@ class SensorModel:
             out[:] = np.where(mask, np.rint(values / q) * q, values)
         return out
 
-    def _quantize_ft(self, values):
-        return self._quantize(values, self._ft_q, self._ft_quantized, np.empty(6))
-
-    def _quantize_theta(self, values):
-        return self._quantize(values, self._enc_q, self._enc_quantized, np.empty(N_JOINTS))
-
-    def _measure(self, wrench, theta, theta_dot, tau_J, first=False):
-        """The sample of this period's truth into ``self._new``: w_meas = Q(LPF(w) + bias + noise)
-        - tare, theta counted, theta_dot differentiated, tau_J + noise (module docstring)."""
+    def _measure(self, wrench, theta, theta_dot, tau_J, slot, first=False):
+        """The sample of this period's truth into ring slot ``slot``: w_meas = Q(LPF(w) + bias +
+        noise) - tare, theta counted, theta_dot differentiated (from the slot before), tau_J +
+        noise (module docstring)."""
+        counted, new_wrench, theta_meas, velocity, new_tau = self._slot_views[slot]
         if self.ideal:
-            new = self._new
-            new[_WRENCH] = wrench
-            new[_THETA] = theta
-            new[_THETA_DOT] = theta_dot
-            new[_TAU] = tau_J
+            new_wrench[:] = wrench
+            theta_meas[:] = theta
+            velocity[:] = theta_dot
+            new_tau[:] = tau_J
             return
-        self._rng.standard_normal(out=self._normals)
-        np.multiply(self._noise_scale, self._normals, out=self._scaled)
+        index = self._normal_next
+        if index == _NORMAL_BLOCK:
+            self._rng.standard_normal(out=self._normal_block)
+            index = 0
+        self._normal_next = index + 1
+        np.multiply(self._noise_scale, self._normal_rows[index], out=self._scaled)
         if not first:
             self.bias += self._scaled_drift
             drift = self._drift
@@ -235,19 +239,16 @@ class SensorModel:
         np.add(self._scaled_noise, self._filtered, out=self._uncounted_wrench)
         self._uncounted_wrench += self.bias
         self._uncounted_theta[:] = theta
-        counted = self._new_counted
         if self._all_quantized:                   # the usual case: in place, no temporaries
             np.divide(self._uncounted, self._quantum, out=counted)
             np.rint(counted, out=counted)
             counted *= self._quantum
         else:
             self._quantize(self._uncounted, self._quantum, self._quantized, counted)
-        self._new_wrench -= self.tare_offset
-        theta_meas, velocity = self._new_theta, self._new_theta_dot
+        new_wrench -= self.tare_offset
         if first:
             velocity[:] = 0.0
         else:
-            np.subtract(theta_meas, self._theta_prev, out=velocity)
+            np.subtract(theta_meas, self._slot_views[slot - 1][2], out=velocity)
             velocity *= 1.0 / self.period
-        self._theta_prev[:] = theta_meas
-        np.add(self._scaled_torque, tau_J, out=self._new_tau)
+        np.add(self._scaled_torque, tau_J, out=new_tau)
