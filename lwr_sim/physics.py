@@ -1265,6 +1265,9 @@ class LwrPhysics:
         self.config = self.config.replace(**changes)
         self.model.tendon_stiffness[self._tendon_ids] = self.config.joint_stiffness
         self.model.tendon_damping[self._tendon_ids] = self.config.joint_damping
+        # (views for consecutive tendons, the description's; copies otherwise: taken again)
+        self._stiffness_view = self.model.tendon_stiffness[self._tendon_ids]
+        self._damping_view = self.model.tendon_damping[self._tendon_ids]
         self._evaluate()
 
     def integration_growth(self, stiffness, damping, tool_mass, timestep_factor=1.0):
