@@ -45,6 +45,8 @@ class ForceController:
 
     def __init__(self, kp, ki, integral_limit, anti_windup=True, fade_time=0.2, p_cutoff=0.0):
         self._p_filter = LowPass(6, 0.0)
+        self._p_state = memoryview(self._p_filter.output)      # its state as plain floats (step)
+        self._no_bypass = (False,) * 6
         self.set_gains(kp, ki, integral_limit, anti_windup, fade_time, bumpless=False,
                        p_cutoff=p_cutoff)
         self.reset()
@@ -70,7 +72,7 @@ class ForceController:
         if bumpless and hasattr(self, 'kp') and np.any(kp != self.kp):
             self._rebase_target = self.output.copy()
         self.kp, self.ki, self.integral_limit = kp, ki, limit
-        self._kp_masked = None                  # K_p * mask, cached per mask (step)
+        self._axes = None                       # per axis mask, K_p mask, K_i, val_max (step)
         self.anti_windup = bool(anti_windup)
         self.fade_time = fade_time
 
@@ -81,9 +83,11 @@ class ForceController:
         self.p_term = np.zeros(6)
         self.wrench_error = np.zeros(6)
         self._mask_key = None
+        self._mask_array = None
         self._mask_float = None
-        self._kp_masked = None
+        self._axes = None
         self._decay_key = None
+        self._integral_values = memoryview(self.integral)       # its elements as plain floats
         self._some_axis_free = True
         self._frozen = False
         self._rebase_target = None
@@ -121,73 +125,90 @@ class ForceController:
         input, so the filter takes over from there without a jump): the bounded approach, whose
         speed bound is a velocity loop through the P path with no contact yet to guard against.
         """
-        mask = np.asarray(mask, dtype=bool)
+        if mask is not self._mask_array:                            # (the last one: a bool array)
+            mask = self._mask_array = np.asarray(mask, dtype=bool)
         dt = dt if dt > 0.0 else 0.0
         integral = self.integral
         delta_f = np.subtract(measured, desired)                     # Eq. 7
         self.wrench_error = delta_f
         key = mask.tobytes()
-        if key != self._mask_key:
+        new_mask = key != self._mask_key
+        if new_mask:
             self._mask_float = mask.astype(float)                   # what ``* mask`` multiplies by
-            self._kp_masked = None
+            self._axes = None
             self._decay_key = None
-
-        if freeze:
-            delta_used = np.zeros(6)
-            self._p_filter.reset()                                  # P term zero, restarts at once
-            p_term = np.zeros(6)
-        else:
-            delta_used = delta_f * self._mask_float
-            if self.anti_windup:                                    # Sec. IV-B, as printed:
-                # Δf^Int > val_max ∧ Δf > 0, or Δf^Int < −val_max ∧ Δf < 0  <=>  |Δf^Int| > val_max
-                # and Δf^Int Δf > 0 (val_max >= 0); Δf ← 0 there
-                # (on plain floats: the same comparisons and products; numpy's any() alone cost more)
-                integrals, limits = integral.tolist(), self.integral_limit.tolist()
-                for i in range(len(integrals)):
-                    value = integrals[i]
-                    if abs(value) > limits[i] and value * delta_f[i] > 0.0:
-                        delta_used[i] = 0.0
-            filtered = self._p_filter.update(delta_used, dt)        # K_p LP(Δf), masked
-            if p_unfiltered is not None:                            # (np.copyto's dispatch: 2x this)
-                for i, bypass in enumerate(p_unfiltered.tolist()):
-                    if bypass:
-                        filtered[i] = delta_used[i]
+            self._some_axis_free = not mask.all()
+        if self._axes is None:                                      # a new mask or new gains
             # (K_p mask) LP(Δf) = (K_p LP(Δf)) mask bit for bit: mask is 1.0 or 0.0 and K_p >= 0
             # (a zero keeps LP(Δf)'s sign either way)
-            if self._kp_masked is None:
-                self._kp_masked = self.kp * self._mask_float
-            p_term = self._kp_masked * filtered
+            self._kp_masked = self.kp * self._mask_float
+            self._axes = list(zip(self._mask_float.tolist(), self._kp_masked.tolist(),
+                                  self.ki.tolist(), self.integral_limit.tolist()))
 
-        # bumpless re-initialisation of the integral where the structure changed
+        # bumpless re-initialisation of the integral where the structure changed: per axis the
+        # output to keep (None: the axis is not re-initialised), the integral = that − P term
+        keep = None
         if self._rebase_target is not None:                         # frame or K_p change
-            np.subtract(self._rebase_target, p_term, out=integral)
+            keep = self._rebase_target.tolist()
             self._rebase_target = None
         else:
             changed = None
-            if key != self._mask_key and self._mask_key is not None:   # axes entering/leaving
+            if new_mask and self._mask_key is not None:             # axes entering/leaving
                 changed = mask != np.frombuffer(self._mask_key, dtype=bool)
             if self._frozen and not freeze:                         # fresh data after a freeze
                 changed = mask if changed is None else changed | mask
             if changed is not None:
-                integral[changed] = self.output[changed] - p_term[changed]
-        if key != self._mask_key:
-            self._some_axis_free = not mask.all()
+                keep = [out if c else None for out, c in zip(self.output.tolist(), changed.tolist())]
         self._mask_key = key
         self._frozen = bool(freeze)
 
-        integral += self.ki * (delta_used * dt)                     # Δf^Int = K_i ∫ Δf dt
-        if self._some_axis_free:                                    # leaving axes fade out
+        fade = 1.0                                                  # leaving axes fade out
+        if self._some_axis_free:
             decay_key = (dt, self.fade_time)
             if decay_key != self._decay_key:                        # constant at a steady rate
-                decay = math.exp(-dt / self.fade_time) if self.fade_time > 0.0 else 0.0
-                if self._decay_key is None:                         # a new mask (or a reset)
-                    self._decay = np.where(mask, 1.0, decay)
-                    self._free_axes = np.flatnonzero(~mask).tolist()
-                else:                                               # dt changed (a clock's jitter)
-                    for i in self._free_axes:
-                        self._decay[i] = decay
+                self._fade = math.exp(-dt / self.fade_time) if self.fade_time > 0.0 else 0.0
                 self._decay_key = decay_key
-            integral *= self._decay
+            fade = self._fade
+
+        if freeze:
+            self._p_filter.reset()                                  # P term zero, restarts at once
+            p_term = np.zeros(6)
+        else:
+            a = self._p_filter.coefficient(dt)                      # None: LP takes Δf as it is
+            filtered = self._p_state.tolist()
+            bypass = p_unfiltered.tolist() if p_unfiltered is not None else self._no_bypass
+        anti_windup = self.anti_windup and not freeze
+        if self._integral_values.obj is not integral:
+            self._integral_values = memoryview(integral)
+        state, values = self._p_state, self._integral_values
+        errors, integrals = delta_f.tolist(), values.tolist()
+        # Eq. 7-9 per axis on plain floats: the IEEE operations numpy's elementwise calls did, in
+        # their order, without a ~1 µs call overhead for each (docs/step_cost.md)
+        for i, (m, kp_m, ki, limit) in enumerate(self._axes):
+            value = integrals[i]                                    # Δf^Int before this step
+            if freeze:
+                d = y = 0.0                                         # (K_p mask 0.0 = +0.0: no P term)
+            else:
+                e = errors[i]
+                d = e * m                                           # masked Δf
+                # Sec. IV-B, as printed: Δf^Int > val_max ∧ Δf > 0, or Δf^Int < −val_max ∧ Δf < 0
+                # <=> |Δf^Int| > val_max and Δf^Int Δf > 0 (val_max >= 0): Δf ← 0 there
+                if anti_windup and abs(value) > limit and value * e > 0.0:
+                    d = 0.0
+                if a is None or bypass[i]:                          # LP(Δf): y += a (Δf − y), or
+                    y = d                                           # the input as it is
+                else:
+                    y = filtered[i]
+                    y = y + a * (d - y)
+                state[i] = y
+            if keep is not None and keep[i] is not None:            # bumpless re-initialisation:
+                value = keep[i] - kp_m * y                          # minus the P term (as below)
+            value = value + ki * (d * dt)                           # Δf^Int = K_i ∫ Δf dt
+            if m == 0.0:
+                value = value * fade                                # exp(−dt / fade_time)
+            values[i] = value
+        if not freeze:
+            p_term = self._kp_masked * self._p_filter.output        # K_p LP(Δf), masked
 
         self.p_term = p_term
         self.output = p_term + integral                             # bracket of Eq. 9

@@ -29,7 +29,8 @@ class LowPass:
     """First-order low-pass of a vector signal sampled at a variable dt (module docstring)."""
 
     def __init__(self, size, cutoff):
-        self.output = np.zeros(size)
+        self.output = np.zeros(size)          # one array for the filter's life (ForceController
+                                              # writes its P path's state through a view of it)
         self._change = np.zeros(size)
         self._started = False
         self._dt = None
@@ -51,6 +52,24 @@ class LowPass:
         """Forget the state: the next input is taken as it is."""
         self._started = False
 
+    def coefficient(self, dt):
+        """The coefficient a of this sample's recursion y += a (x - y), or None where the sample
+        is taken as it is (the first after a reset, or cutoff 0). It counts as the sample's
+        update: the caller runs the recursion itself and writes the new state into ``output``
+        (ForceController.step, in its per-axis loop on floats)."""
+        if not self._started or self._cutoff <= 0.0:
+            self._started = True
+            return None
+        if dt != self._dt:
+            self._set_gain(dt)
+        return self._gain_float
+
+    def _set_gain(self, dt):
+        self._dt = dt
+        gain = 1.0 - math.exp(-2.0 * math.pi * self._cutoff * dt) if dt > 0.0 else 0.0
+        self._gain_float = gain
+        self._gain = np.array(gain)           # a 0-d array: the same float64, no scalar conversion per call
+
     def update(self, x, dt):
         """Filter one sample ``x`` taken ``dt`` s after the previous one; returns the output
         (an array owned by the filter, overwritten by the next update)."""
@@ -60,11 +79,9 @@ class LowPass:
             self._started = True
             return y
         if dt != self._dt:                    # one exp per change of dt (constant at 1 kHz)
-            self._dt = dt
-            # a 0-d array: the same float64, no scalar conversion per call
-            self._gain = np.array(1.0 - math.exp(-2.0 * math.pi * self._cutoff * dt) if dt > 0.0 else 0.0)
+            self._set_gain(dt)
         change = self._change
-        np.subtract(x, y, out=change)
+        np.subtract(x, y, change)             # (a positional out: ~0.1 us less than out=)
         change *= self._gain
         y += change
         return y
