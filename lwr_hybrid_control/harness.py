@@ -16,6 +16,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from lwr_hybrid_control import scene, spinning
 from lwr_hybrid_control.controller_node import ControllerNode
 from lwr_hybrid_control.messages import pose_stamped, wrench_stamped
+from lwr_hybrid_control.throttle import Listened
 from lwr_hybrid_control.trajectory_node import TrajectoryNode
 from lwr_sim.sim_node import SimNode
 
@@ -39,24 +40,20 @@ class PublisherTap:
     and counts as one of the publisher's subscribers (so the nodes' optional topics, published
     only while somebody listens, are published: throttle.Listened asks get_subscription_count).
 
-    The message goes on to DDS only if a real subscriber exists (asked every
-    ``COUNT_EVERY`` publications, ~2 us a question: a subscriber that appears gets the messages
-    from at most that many publications later, 0.1 s at 1 kHz, sooner than DDS discovery matches
-    it). Against a raw subscription on the wire it saves, per message, the delivery, the
+    The message goes on to DDS only if a real subscriber exists (:class:`throttle.Listened`:
+    asked every 100 publications, ~2 us a question; a subscriber that appears gets the messages
+    from at most 0.1 s later at 1 kHz, sooner than DDS discovery matches it). Against a raw subscription on the wire it saves, per message, the delivery, the
     executor's wake-up and take and a Python callback; for a topic nobody else listens to (the
     inspection topics), the publication too: ~30 % of an experiment's lock-step period
     (benchmarks/bench_experiments.py, docs/performance.md). Messages published by nodes outside
     the System are not seen: the wire records those."""
 
-    COUNT_EVERY = 100
-
     def __init__(self, publisher, store, clock_ns):
         self._store, self._clock_ns = store, clock_ns
         self._publish, self._count = publisher.publish, publisher.get_subscription_count
+        self._listened = Listened(publisher, count=self._count)   # DDS's subscribers, without the tap
         publisher.publish = self.publish                      # instance attributes: this publisher only
         publisher.get_subscription_count = self.subscription_count
-        self._until_count = 0                                 # publications until the next question
-        self._listened = False
 
     def subscription_count(self):
         return self._count() + 1
@@ -64,11 +61,7 @@ class PublisherTap:
     def publish(self, msg):
         data = bytes(msg) if isinstance(msg, (bytes, bytearray, memoryview)) else serialize_message(msg)
         self._store.append((self._clock_ns(), data))
-        if self._until_count <= 0:
-            self._listened = self._count() > 0
-            self._until_count = self.COUNT_EVERY
-        self._until_count -= 1
-        if self._listened:
+        if self._listened():
             self._publish(msg)
 
 

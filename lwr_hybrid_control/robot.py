@@ -132,7 +132,6 @@ class RobotModel:
         # the TCP frame's placement in self.data, which update() recomputes in place (no copy per
         # period); identity until the first update
         self.q = np.full(self.n, np.nan)
-        self.data.oMf[self._tcp_id] = pin.SE3.Identity()
         placement = self.data.oMf[self._tcp_id]
         self.p, self.R = placement.translation, placement.rotation
         self.J = np.zeros((6, self.n))

@@ -58,10 +58,13 @@ class ThrottledLog:
 
 class Listened:
     """``publisher.get_subscription_count() > 0``, asked every ``every`` calls (the answer is
-    cached in between: a new subscriber is served within ``every`` periods, 0.1 s at 1 kHz)."""
+    cached in between: a new subscriber is served within ``every`` periods, 0.1 s at 1 kHz).
+    ``count``: the question to ask instead (a callable returning the number of subscribers; the
+    harness's publisher tap asks DDS's count without itself)."""
 
-    def __init__(self, publisher, every=100):
+    def __init__(self, publisher, every=100, count=None):
         self._publisher = publisher
+        self._count = count
         self._every = int(every)
         self._countdown = 0
         self._listened = False
@@ -70,7 +73,8 @@ class Listened:
         self._countdown -= 1
         if self._countdown <= 0:
             self._countdown = self._every
-            self._listened = self._publisher.get_subscription_count() > 0
+            count = self._publisher.get_subscription_count if self._count is None else self._count
+            self._listened = count() > 0
         return self._listened
 
 
