@@ -117,6 +117,7 @@ class System:
         self.executor = spinning.make_executor('events', context)
         for node in self.nodes:
             self.executor.add_node(node)
+        self._period_callbacks = []
         self.scene = []
         self._scene_every = None
         if scene_rate is not None:
@@ -131,6 +132,15 @@ class System:
         if self.trajectory is not None:
             nodes.append(self.trajectory)
         return nodes
+
+    def add_period_callback(self, callback):
+        """Call ``callback()`` after every simulated control period while :meth:`run_until`
+        spins (in lock-step a spin advances at most one period): a probe of the simulator's truth
+        (``system.sim.physics``) in that period's state, as a ``joint_states`` subscriber in the
+        executor would see it, without a DDS delivery and an executor event per period."""
+        if not callable(callback):
+            raise TypeError(f'period callback must be callable, got {callback!r}')
+        self._period_callbacks.append(callback)
 
     def _now_ns(self):
         return int(round(self.sim.physics.time * 1e9))
@@ -171,6 +181,8 @@ class System:
             spin_once(timeout_sec=0.05)
             if physics.steps != steps:
                 steps = physics.steps
+                for callback in self._period_callbacks:
+                    callback()
                 if self._scene_every is not None and steps >= self._scene_next:
                     self._sample_scene()
                 if progress is not None and physics.time - last_report >= 0.1:

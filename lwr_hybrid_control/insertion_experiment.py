@@ -96,14 +96,15 @@ def sim_parameters(initial_tcp_pose):
 
 
 class Probe:
-    """Truth of the simulator, one row per control period (a joint_states callback: lock-step)."""
+    """Truth of the simulator, one row per control period (a period callback of the System)."""
 
     def __init__(self, physics):
         self.physics = physics
         self.p_e, self.R_e = _entry_frame()
         self.rows = []
+        self()                  # the start (t = 0); then one row after every period
 
-    def __call__(self, _msg):
+    def __call__(self):
         physics = self.physics
         p, quat = physics.tcp_pose()
         w = physics.hole_contact_wrench()            # world axes, about the TCP (peg tip)
@@ -118,16 +119,13 @@ class Probe:
 
 
 def _system(context, sim, controller):
-    from sensor_msgs.msg import JointState
-
     from lwr_hybrid_control import experiment as ex
     from lwr_hybrid_control import scene
     from lwr_hybrid_control.harness import System
     system = System(context, sim=sim, controller=controller, record=ex.recorded_topics(),
                     record_from=ex.RECORD_FROM, scene_rate=scene.RECORDING_RATE)      # the 3D scene: arm, peg, hole (docs/view.md)
     probe = Probe(system.sim.physics)
-    # raw: the probe reads the simulator, not the message (no deserialisation per period)
-    system.driver.create_subscription(JointState, 'joint_states', probe, 10, raw=True)
+    system.add_period_callback(probe)
     return system, probe
 
 

@@ -107,8 +107,6 @@ class Transitions(Scenario):
 def run(context, output_dir=None, progress=None):
     """Run the scenario; returns (metrics, problems) like experiment.run. ``progress(t)``: called
     every 0.1 s of simulated time."""
-    from sensor_msgs.msg import JointState
-
     from lwr_hybrid_control import experiment as ex
     from lwr_hybrid_control.harness import System
     from lwr_hybrid_control.scene import RECORDING_RATE
@@ -124,15 +122,14 @@ def run(context, output_dir=None, progress=None):
     physics = system.sim.physics
     samples = Samples()
 
-    def probe(_msg):          # every joint state: this period's truth (lock-step, one executor)
+    def probe():              # every control period: its truth
         samples.t.append(physics.time)
         samples.contact.append(float(physics.contact_force_world()[2]))
         p = physics.tcp_pose()[0]
         samples.tcp.append(p)
         samples.tcp_speed.append(float(np.linalg.norm(physics.tcp_velocity()[:3])))
         samples.joint_speed.append(float(np.abs(physics.q_dot).max()))
-    # raw: the probe reads the simulator, not the message (no deserialisation per period)
-    system.driver.create_subscription(JointState, 'joint_states', probe, 10, raw=True)
+    system.add_period_callback(probe)
 
     orientation = list(ex.ORIENTATION_PRESS)
     controller = system.controller

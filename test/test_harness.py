@@ -1,6 +1,7 @@
 """harness.System, the Python scripting API: run_until's events (each once, in time order, those
 due by the end time all called, a time a rounding error above the end time included) and the
 recorded topics."""
+import numpy as np
 import pytest
 from std_msgs.msg import Float64MultiArray
 
@@ -88,3 +89,38 @@ def test_recording_from_the_publishers_holds_what_the_wire_delivers(ros_context)
 def test_record_from_refuses_an_unknown_source(ros_context):
     with pytest.raises(ValueError, match='record_from'):
         System(ros_context, record_from='bag')
+
+
+def test_a_period_callback_sees_every_period_in_the_state_a_joint_states_subscriber_gets(ros_context):
+    """add_period_callback: called once after every simulated period, the simulator in the state
+    it published in that period's joint_states (a subscriber on the wire, same executor)."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    system = System(ros_context)
+    try:
+        physics = system.sim.physics
+        seen, wire = [], []
+        theta, theta_dot, tau = np.zeros(7), np.zeros(7), np.zeros(7)
+
+        def probe():        # what the robot measures in this period (what joint_states carries)
+            physics.sensors.fill_motor_state(theta, theta_dot, tau)
+            seen.append((physics.steps, physics.time, theta.tolist()))
+        system.add_period_callback(probe)
+        system.driver.create_subscription(JointState, 'joint_states', wire.append, 100, raw=True)
+        with pytest.raises(TypeError, match='callable'):
+            system.add_period_callback('not a function')
+        system.run_until(0.05, wall_timeout=WALL_TIMEOUT)
+        system.run_until(0.08, wall_timeout=WALL_TIMEOUT)          # and on in the next run
+        assert [steps for steps, _, _ in seen] == list(range(1, 81))    # each period once, none missed
+        assert seen[-1][1] == physics.time
+        # the wire's messages after the first step carry the same times and motor positions
+        states = {}
+        for data in wire:
+            msg = deserialize_message(data, JointState)
+            states[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = list(msg.position)
+        matched = [(states[round(t * 1e9)], q) for _, t, q in seen if round(t * 1e9) in states]
+        assert len(matched) >= 75                   # the last few may still be on their way
+        for published, truth in matched:
+            assert published == truth                 # the same float64s
+    finally:
+        system.close()
