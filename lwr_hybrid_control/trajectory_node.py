@@ -29,7 +29,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
-from lwr_hybrid_control import resources, spinning
+from lwr_hybrid_control import message_layouts, resources, spinning
 from lwr_hybrid_control.trajectory import CyclicTrajectory
 from lwr_hybrid_control.throttle import Episode
 
@@ -100,6 +100,8 @@ class TrajectoryNode(Node):
         # the clock not coming (use_sim_time without a simulator): once after 2 s, and when it comes
         self._clock_wait = Episode(self, after=2.0)
         self._publisher = self.create_publisher(PoseStamped, 'goal_pose', 10)
+        # the goal's CDR written by layout (message_layouts: no PoseStamped object per goal)
+        self._layout = message_layouts.pose_stamped(self._frame_id)
         self._timer = self.create_timer(1.0 / self._rate, self._on_timer)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
@@ -150,6 +152,8 @@ class TrajectoryNode(Node):
         if not names:
             return
         trajectory, rate, frame_id, start_delay = _check_settings(self._values())
+        if frame_id != self._frame_id:
+            self._layout = message_layouts.pose_stamped(frame_id)
         self._frame_id = frame_id
         if 'rate' in names and rate != self._rate:
             self._rate = rate
@@ -185,14 +189,8 @@ class TrajectoryNode(Node):
             self._segment = None
         t = self.path_time(now)
         position, quaternion, _ = self._trajectory.sample(t)
-        msg = PoseStamped()
-        msg.header.stamp = now.to_msg()
-        msg.header.frame_id = self._frame_id
-        p, o = msg.pose.position, msg.pose.orientation
-        p.x, p.y, p.z = float(position[0]), float(position[1]), float(position[2])
-        o.x, o.y, o.z, o.w = (float(quaternion[0]), float(quaternion[1]), float(quaternion[2]),
-                              float(quaternion[3]))
-        self._publisher.publish(msg)
+        stamp = divmod(now.nanoseconds, 1_000_000_000)          # (sec, nanosec), as Time.to_msg
+        self._publisher.publish(self._layout.encode(stamp, position.tolist() + quaternion.tolist()))
         if self._trajectory.is_done(t):
             if not self._done_logged:
                 self._done_logged = True
