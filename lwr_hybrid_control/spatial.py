@@ -55,19 +55,20 @@ def as_finite_scalar(value, name):
 def normalize_quaternion(quaternion, name='quaternion'):
     """Unit quaternion ``[x, y, z, w]``; raises for a zero, tiny or non-finite one.
 
-    Any finite scale from 1e-9 up is divided out: the norm of components beyond ~1e154 overflows
-    to inf (and q / inf would be the zero quaternion), so such a quaternion is first scaled by its
-    largest component; 1e300 * q names the rotation q names. A norm below 1e-9 is refused as zero
+    Any finite scale from 1e-9 up is divided out (``math.hypot``: no overflow of the squares); a
+    norm beyond the float range (components near 1.8e308) would be inf, and q / inf the zero
+    quaternion, so such a quaternion is first scaled by its largest component; 1e300 * q names
+    the rotation q names. A norm below 1e-9 is refused as zero
     (a default-constructed message, or a direction that is rounding noise)."""
-    q = as_finite_vector(quaternion, 4, name)
-    with np.errstate(over='ignore'):
-        norm = np.linalg.norm(q)
-    if not np.isfinite(norm):
-        q = q / np.abs(q).max()
-        norm = np.linalg.norm(q)
+    x, y, z, w = as_finite_vector(quaternion, 4, name).tolist()
+    norm = math.hypot(x, y, z, w)              # plain floats (goals arrive at up to 1 kHz)
+    if norm == math.inf:                       # > 1.8e308: scaled first (one rounding)
+        largest = max(abs(x), abs(y), abs(z), abs(w))
+        x, y, z, w = x / largest, y / largest, z / largest, w / largest
+        norm = math.hypot(x, y, z, w)
     if norm < 1e-9:
         raise ValueError(f'{name} is zero (norm {norm:.3g}): it names no rotation')
-    return q / norm
+    return np.array((x / norm, y / norm, z / norm, w / norm))
 
 
 def quaternion_to_matrix(quaternion):
