@@ -120,22 +120,29 @@ def string_cdr(text):
     return writer.bytes()
 
 
+_STAMPED = {}               # (kind, frame_id) -> message_layouts layout; a handful per view
+
+
+def _stamped(kind, frame_id):
+    layout = _STAMPED.get((kind, frame_id))
+    if layout is None:
+        from lwr_hybrid_control import message_layouts      # (geometry_msgs: on PyPI)
+        layout = getattr(message_layouts, kind)(frame_id)
+        if len(_STAMPED) < _TEMPLATES_MAX:
+            _STAMPED[(kind, frame_id)] = layout
+    return layout
+
+
 def pose_stamped_cdr(time_ns, frame_id, position, quaternion):
-    """geometry_msgs/PoseStamped."""
-    key = ('pose', frame_id)
-    writer = _writer(key)
-    writer.header(time_ns, frame_id)
-    writer.pack(8, '7d', *position, *quaternion)
-    return _done(key, writer)
+    """geometry_msgs/PoseStamped (the nodes' own layout, message_layouts.pose_stamped)."""
+    return _stamped('pose_stamped', frame_id).encode(
+        divmod(int(time_ns), 1_000_000_000), [float(v) for v in (*position, *quaternion)])
 
 
 def wrench_stamped_cdr(time_ns, frame_id, wrench):
-    """geometry_msgs/WrenchStamped of ``[fx, fy, fz, mx, my, mz]``."""
-    key = ('wrench', frame_id)
-    writer = _writer(key)
-    writer.header(time_ns, frame_id)
-    writer.pack(8, '6d', *(float(v) for v in wrench))
-    return _done(key, writer)
+    """geometry_msgs/WrenchStamped of ``[fx, fy, fz, mx, my, mz]`` (message_layouts.wrench_stamped)."""
+    return _stamped('wrench_stamped', frame_id).encode(
+        divmod(int(time_ns), 1_000_000_000), [float(v) for v in wrench])
 
 
 def tf_message_cdr(time_ns, transforms):
