@@ -9,6 +9,8 @@ Interface (relative names, so a namespace moves everything):
 Timing: a timer at ``rate`` Hz on the node's clock. Path time is measured from the first tick at
 which the clock is valid: with ``use_sim_time`` nothing is published while ROS time is still zero
 (no /clock yet). If the clock jumps back before the start (a simulator reset), the path restarts.
+One goal per clock time: a tick at the time of the last goal (the timer catching up on a clock
+that steps at the timer's period) sends nothing.
 
 Parameters (defaults: config/trajectory.yaml): ``waypoints``, ``segment_duration``, ``cycles``,
 ``rate``, ``orientation``, ``frame_id``, ``start_delay``. Every change is validated by the core;
@@ -95,6 +97,7 @@ class TrajectoryNode(Node):
         self._trajectory, self._rate, self._frame_id, self._start_delay = \
             _check_settings(self._values())
         self._start = None  # rclpy Time of path time zero, set on the first valid tick
+        self._last_sample_ns = None     # the clock time of the last goal sent
         self._done_logged = False
         self._segment = None    # the segment last reported (debug)
         # the clock not coming (use_sim_time without a simulator): once after 2 s, and when it comes
@@ -187,6 +190,11 @@ class TrajectoryNode(Node):
             self._start = now
             self._done_logged = False
             self._segment = None
+        if now.nanoseconds == self._last_sample_ns:
+            # the timer caught up on a clock step (sim time in steps of clock_period): a second
+            # tick at the same time would send the same sample again, a goal that carries nothing
+            return
+        self._last_sample_ns = now.nanoseconds
         t = self.path_time(now)
         position, quaternion, _ = self._trajectory.sample(t)
         stamp = divmod(now.nanoseconds, 1_000_000_000)          # (sec, nanosec), as Time.to_msg

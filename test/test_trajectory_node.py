@@ -246,3 +246,26 @@ def test_main_spins_and_exits_cleanly_on_ctrl_c():
     assert process.returncode == 0, output
     assert 'Traceback' not in output, output
     assert '0.5 s per segment' in output
+
+
+def test_one_goal_per_clock_time_when_the_rate_is_the_clock_rate(ros_context):
+    """Goals at 1 kHz on a 1 kHz simulated clock (lock-step, clock_period 0): the timer catching
+    up on a clock step fired twice at one time and sent the same sample twice, and the stream of
+    goals the controller interpolates lost its velocity at every copy (the setpoint then moved in
+    bursts at max_linear_speed, setpoint speed median 0.4 mm/s beside 22 % of the periods at
+    0.5-0.6 m/s along Table I's path, against 0.13 m/s median without the copies). Every goal has
+    its own, later stamp, and the path moves."""
+    from lwr_hybrid_control.harness import System
+    system = System(ros_context, sim={'clock_period': 0.0}, trajectory={'rate': 1000.0, 'start_delay': 0.0},
+                    record={'/goal_pose': PoseStamped}, record_from='publishers')
+    try:
+        system.run_until(0.4, wall_timeout=120.0)
+        goals = [msg for _, msg in system.messages('/goal_pose')]
+    finally:
+        system.close()
+    stamps = [Time.from_msg(msg.header.stamp).nanoseconds for msg in goals]
+    # rclpy's timer on a clock stepped at the timer's own period: 2 distinct times of 3 here
+    assert len(stamps) >= 0.6 * 400
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))          # no time twice, none back
+    x = [msg.pose.position.x for msg in goals]
+    assert x[-1] != x[0]
