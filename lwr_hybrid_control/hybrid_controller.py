@@ -416,6 +416,7 @@ class HybridController:
         self._feed = None                   # inertia feed-forward and contact rule (setpoint_feed.py)
         self._goal_position = None          # raw goal, base frame (None = the reference)
         self._goal_rotation = None
+        self._goal_stamp = None             # the raw goal's stamp (s; None: unstamped)
         self._goal_wrench_base = np.zeros(6)
         self._measured_sensor = None        # last measured wrench, sensor frame
         self._measured_time = None
@@ -798,7 +799,9 @@ class HybridController:
         NaN/Inf, a zero quaternion or an unknown frame (the last valid goal is kept). A goal in Σ_c
         is converted to the base frame with the compliant frame of this moment. ``stamp`` (s, the
         goal's header stamp; None: none) dates it as a sample of a goal stream
-        (:meth:`_goal_sample_time`)."""
+        (:meth:`_goal_sample_time`). The same stamped goal again (the same stamp and pose: a
+        sender's timer catching up, a relay) is no new sample and changes nothing; the stream
+        would take it for a stop of the path."""
         p = spatial.as_finite_vector(position, 3, 'goal position')
         R = spatial.quaternion_to_matrix(spatial.normalize_quaternion(quaternion_xyzw, 'goal quaternion'))
         if frame == 'compliant':
@@ -811,7 +814,10 @@ class HybridController:
         if not distance <= POSITION_LIMIT:
             raise ValueError(f'goal position {np.asarray(position, dtype=float).tolist()} (frame {frame!r}) is '
                              f'{distance:.4g} m from the base, beyond {POSITION_LIMIT:g} m')
-        self._goal_position, self._goal_rotation = p, R
+        if (stamp is not None and stamp == self._goal_stamp and np.array_equal(p, self._goal_position)
+                and np.array_equal(R, self._goal_rotation)):
+            return
+        self._goal_position, self._goal_rotation, self._goal_stamp = p, R, stamp
         self._leash.new_goal(p)
         if self._started:
             self._refilter_goal_pose(streamed=True, stamp=stamp)

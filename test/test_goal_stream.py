@@ -175,6 +175,35 @@ def test_the_controller_setpoint_moves_smoothly_with_goals_at_100_hz():
     assert speeds[0.0].max() == pytest.approx(0.6)                  # max_linear_speed bursts
 
 
+def test_the_same_stamped_goal_again_changes_nothing():
+    """Every goal of a 100 Hz stream sent twice with its stamp (a sender's timer catching up on a
+    clock step, a relay): the setpoint moves bit for bit as with each goal once; without the rule
+    each copy was a sample of a stopped path for the stream (its step 0). An
+    unstamped goal (stamp None, as `ros2 topic pub` sends) is still taken every time."""
+    robot = RobotModel()
+    posture = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
+    theta = posture + robot.gravity(posture) / robot.K
+    paths = {}
+    for copies in (1, 2):
+        controller = HybridController(robot, ControllerConfig(setpoint_leash=10.0, max_linear_acceleration=1e6))
+        controller.step(theta, np.zeros(7), 0.0)
+        p0, q = controller.tcp_pose
+        setpoints = []
+        for k in range(1, 300):
+            t = k * DT
+            if k % 10 == 0:
+                for _ in range(copies):
+                    controller.set_goal_pose(p0 + np.array([0.2 * t, 0.0, 0.0]), q, stamp=t)
+            controller.step(theta, np.zeros(7), t)
+            setpoints.append(controller.setpoint_position.copy())
+        paths[copies] = np.array(setpoints)
+    assert np.array_equal(paths[1], paths[2])
+    assert paths[1][-1, 0] - paths[1][99, 0] == pytest.approx(0.2 * 0.199, abs=1e-3)   # it moves
+    controller.set_goal_pose(p0, q)                     # unstamped: taken, again and again
+    controller.set_goal_pose(p0, q)
+    assert np.array_equal(controller.goal_position, p0)
+
+
 # ------------------------------------------------------------------ closed loop along Table I
 # The experiment runner's set-ups (lock-step, the trajectory node playing the Table I path on
 # simulated time), goals at 100 Hz (clock_period 10 ms, the default), 20 Hz, and at the control
