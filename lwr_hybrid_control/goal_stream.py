@@ -35,15 +35,6 @@ MIN_INTERVAL = 1e-4
 _ZERO3 = np.zeros(3)           # read only
 
 
-def _turn(rotation, start):
-    """Rotation vector of ``rotation`` relative to ``start`` (base axes); exactly zero for the
-    same matrix (log3 of R R^T is ~1e-17 rad of rounding: a stream of goals at one orientation
-    would otherwise interpolate that noise every period)."""
-    if np.array_equal(rotation, start):
-        return np.zeros(3)
-    return pin.log3(rotation.dot(start.T))
-
-
 def _hermite(x0, v0, x1, v1, T, s):
     """Position and velocity at s ∈ [0, 1] of the cubic Hermite from (x0, v0) to (x1, v1) over
     T seconds (v0, v1 in units per second)."""
@@ -105,7 +96,7 @@ class GoalStream:
             T = interval if self._interval is None else (
                 self._interval + INTERVAL_SMOOTHING * (interval - self._interval))
             step = position - last_position
-            turn = _turn(rotation, last_rotation)
+            turn = pin.log3(rotation.dot(last_rotation.T))
             v_goal, w_goal = step / interval, turn / interval    # sampled when sent
             if (math.sqrt(float(v_goal @ v_goal)) > self._v_max
                     or math.sqrt(float(w_goal @ w_goal)) > self._w_max):
@@ -126,7 +117,7 @@ class GoalStream:
     def _start_segment(self, time, T, position, velocity, rotation, angular_velocity, final=False):
         """A Hermite segment from the target's state now to the given one over T; ``final``: to
         rest at the last goal of a stream that ended."""
-        turn = _turn(rotation, self.rotation)              # end rotation relative to the start
+        turn = pin.log3(rotation.dot(self.rotation.T))     # end rotation relative to the start
         rotating = bool(np.any(turn) or np.any(self.angular_velocity) or np.any(angular_velocity))
         self._segment = (time, T, self.position.copy(), self.velocity.copy(), position, velocity.copy(),
                          self.rotation.copy(), self.angular_velocity.copy(), turn, angular_velocity.copy(),

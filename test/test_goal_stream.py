@@ -113,22 +113,6 @@ def test_rotations_are_interpolated_too():
     assert rates == pytest.approx(0.2, abs=1e-6)                   # 0.2 rad/s, smooth
 
 
-def test_goals_at_one_orientation_leave_the_target_rotation_exactly_as_it_is():
-    """A stream that only translates at a tilted orientation: the target's rotation is the goals'
-    matrix itself and its angular velocity exactly zero (log3 of R R^T is ~1e-17 rad of rounding,
-    not a turn to interpolate every period)."""
-    import pinocchio as pin
-    tilted = pin.exp3(np.array([0.3, -0.2, 0.9]))
-    stream = GoalStream(0.15, 10.0, 10.0)
-    for k in range(20):
-        stream.add(np.array([0.001 * k, 0.0, 0.5]), tilted.copy(), 0.01 * k)
-        for j in range(10):
-            stream.evaluate(0.01 * k + 0.001 * j)
-            assert np.array_equal(stream.rotation, tilted)
-            assert not np.any(stream.angular_velocity)
-    assert stream.moving and stream.velocity[0] == pytest.approx(0.1, rel=1e-9)     # it translates
-
-
 def test_stamped_goals_are_dated_by_their_stamp_not_their_jittered_arrival():
     """Goals sampled every 10 ms along x at 0.2 m/s (the trajectory node samples its path at the
     stamp) but delivered 0-3 ms late at random (a loaded executor): dated by their stamps the
