@@ -151,26 +151,34 @@ def test_stamped_goals_are_dated_by_their_stamp_not_their_jittered_arrival():
         assert np.abs(speeds[dating] - 0.2).max() > 0.01, dating
 
 
-def test_the_controller_setpoint_moves_smoothly_with_goals_at_100_hz():
-    """Through HybridController: goals at 100 Hz along x at 0.2 m/s; the setpoint's twist is the
-    stream's velocity (no 10 ms bursts at max_linear_speed). Off (max_interval 0): bursts."""
+def _stream_along_x(periods, copies=1, stamped=False, **config):
+    """HybridController, θ fixed (the leash slack), goals at 100 Hz along x at 0.2 m/s, each sent
+    ``copies`` times (with its stamp if ``stamped``): (controller, start pose (p, q), the
+    setpoint's x twist and its position per period)."""
     robot = RobotModel()
     posture = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
     theta = posture + robot.gravity(posture) / robot.K
-    speeds = {}
-    for interval in (0.15, 0.0):
-        controller = HybridController(robot, ControllerConfig(   # θ fixed: the leash slack
-            goal_stream_max_interval=interval, setpoint_leash=10.0, max_linear_acceleration=1e6))
-        controller.step(theta, np.zeros(7), 0.0)
-        p0, q = controller.tcp_pose
-        twist = []
-        for k in range(1, 400):
-            t = k * DT
-            if k % 10 == 0:
-                controller.set_goal_pose(p0 + np.array([0.2 * t, 0.0, 0.0]), q)
-            controller.step(theta, np.zeros(7), t)
-            twist.append(controller.setpoint_twist[0])
-        speeds[interval] = np.array(twist[200:])
+    controller = HybridController(robot, ControllerConfig(setpoint_leash=10.0, max_linear_acceleration=1e6,
+                                                          **config))
+    controller.step(theta, np.zeros(7), 0.0)
+    p0, q = controller.tcp_pose
+    twist, setpoints = [], []
+    for k in range(1, periods):
+        t = k * DT
+        if k % 10 == 0:
+            for _ in range(copies):
+                controller.set_goal_pose(p0 + np.array([0.2 * t, 0.0, 0.0]), q, stamp=t if stamped else None)
+        controller.step(theta, np.zeros(7), t)
+        twist.append(controller.setpoint_twist[0])
+        setpoints.append(controller.setpoint_position.copy())
+    return controller, (p0, q), np.array(twist), np.array(setpoints)
+
+
+def test_the_controller_setpoint_moves_smoothly_with_goals_at_100_hz():
+    """Through HybridController: goals at 100 Hz along x at 0.2 m/s; the setpoint's twist is the
+    stream's velocity (no 10 ms bursts at max_linear_speed). Off (max_interval 0): bursts."""
+    speeds = {interval: _stream_along_x(400, goal_stream_max_interval=interval)[2][200:]
+              for interval in (0.15, 0.0)}
     assert speeds[0.15] == pytest.approx(0.2, abs=1e-6)
     assert speeds[0.0].max() == pytest.approx(0.6)                  # max_linear_speed bursts
 
@@ -180,23 +188,9 @@ def test_the_same_stamped_goal_again_changes_nothing():
     clock step, a relay): the setpoint moves bit for bit as with each goal once; without the rule
     each copy was a sample of a stopped path for the stream (its step 0). An
     unstamped goal (stamp None, as `ros2 topic pub` sends) is still taken every time."""
-    robot = RobotModel()
-    posture = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
-    theta = posture + robot.gravity(posture) / robot.K
     paths = {}
     for copies in (1, 2):
-        controller = HybridController(robot, ControllerConfig(setpoint_leash=10.0, max_linear_acceleration=1e6))
-        controller.step(theta, np.zeros(7), 0.0)
-        p0, q = controller.tcp_pose
-        setpoints = []
-        for k in range(1, 300):
-            t = k * DT
-            if k % 10 == 0:
-                for _ in range(copies):
-                    controller.set_goal_pose(p0 + np.array([0.2 * t, 0.0, 0.0]), q, stamp=t)
-            controller.step(theta, np.zeros(7), t)
-            setpoints.append(controller.setpoint_position.copy())
-        paths[copies] = np.array(setpoints)
+        controller, (p0, q), _, paths[copies] = _stream_along_x(300, copies, stamped=True)
     assert np.array_equal(paths[1], paths[2])
     assert paths[1][-1, 0] - paths[1][99, 0] == pytest.approx(0.2 * 0.199, abs=1e-3)   # it moves
     controller.set_goal_pose(p0, q)                     # unstamped: taken, again and again
