@@ -42,8 +42,9 @@ class PublisherTap:
 
     The message goes on to DDS only if a real subscriber exists (:class:`throttle.Listened`:
     asked every 100 publications, ~2 us a question; a subscriber that appears gets the messages
-    from at most 0.1 s later at 1 kHz, sooner than DDS discovery matches it). Against a raw subscription on the wire it saves, per message, the delivery, the
-    executor's wake-up and take and a Python callback; for a topic nobody else listens to (the
+    from at most 0.1 s later at 1 kHz, sooner than DDS discovery matches it). Against a raw
+    subscription on the wire it saves, per message, the delivery, the executor's wake-up and take
+    and a Python callback; for a topic nobody else listens to (the
     inspection topics), the publication too: ~30 % of an experiment's lock-step period
     (benchmarks/bench_experiments.py, docs/performance.md). Messages published by nodes outside
     the System are not seen: the wire records those."""
