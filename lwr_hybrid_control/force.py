@@ -84,7 +84,6 @@ class ForceController:
         self.wrench_error = np.zeros(6)
         self._mask_key = None
         self._mask_array = None
-        self._mask_float = None
         self._axes = None
         self._decay_key = None
         self._integral_values = memoryview(self.integral)       # its elements as plain floats
@@ -134,15 +133,15 @@ class ForceController:
         key = mask.tobytes()
         new_mask = key != self._mask_key
         if new_mask:
-            self._mask_float = mask.astype(float)                   # what ``* mask`` multiplies by
             self._axes = None
             self._decay_key = None
             self._some_axis_free = not mask.all()
         if self._axes is None:                                      # a new mask or new gains
             # (K_p mask) LP(Δf) = (K_p LP(Δf)) mask bit for bit: mask is 1.0 or 0.0 and K_p >= 0
             # (a zero keeps LP(Δf)'s sign either way)
-            self._kp_masked = self.kp * self._mask_float
-            self._axes = list(zip(self._mask_float.tolist(), self._kp_masked.tolist(),
+            mask_float = mask.astype(float)                         # what ``* mask`` multiplies by
+            self._kp_masked = self.kp * mask_float
+            self._axes = list(zip(mask_float.tolist(), self._kp_masked.tolist(),
                                   self.ki.tolist(), self.integral_limit.tolist()))
 
         # bumpless re-initialisation of the integral where the structure changed: per axis the
