@@ -377,9 +377,7 @@ def _within(values, bounds):
 
 def _quaternion(R):
     """[x, y, z, w] with w >= 0 of a rotation matrix (no validation: hot-path outputs)."""
-    # a column-major copy: pinocchio 4.1's Quaternion(R) leaks 25-80 bytes per call on a C-ordered
-    # array (14 MB/min at 3 calls per 1 kHz period, benchmarks/soak.py)
-    x, y, z, w = pin.Quaternion(np.asfortranarray(R)).coeffs().tolist()
+    x, y, z, w = spatial.quaternion_coefficients(R)    # Eigen's numbers, on plain floats
     norm = math.sqrt(x * x + y * y + z * z + w * w)   # plain floats: a third of numpy's cost
     if w < 0.0:
         norm = -norm

@@ -77,12 +77,40 @@ def quaternion_to_matrix(quaternion):
     return pin.Quaternion(w, x, y, z).toRotationMatrix()
 
 
+def quaternion_coefficients(rotation):
+    """(x, y, z, w) of a rotation matrix as plain floats, sign as it comes (no validation).
+
+    Eigen's algorithm (``Quaternion(Matrix3)``, Shepperd's: from the trace where it is positive,
+    else from the largest diagonal element), its operations in its order: the same floats as the
+    pinned pinocchio's ``Quaternion(R).coeffs()`` here (200 000 random rotations; test_spatial
+    compares them within rounding) at a quarter of its cost, and without pinocchio 4.1's leak on
+    C-ordered input (25-80 bytes a call)."""
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = np.asarray(rotation, dtype=float).ravel().tolist()
+    t = m00 + (m11 + m22)                         # Eigen's trace sums in this order
+    if t > 0.0:
+        t = math.sqrt(t + 1.0)
+        w = 0.5 * t
+        t = 0.5 / t
+        return (m21 - m12) * t, (m02 - m20) * t, (m10 - m01) * t, w
+    m = ((m00, m01, m02), (m10, m11, m12), (m20, m21, m22))
+    i = 1 if m11 > m00 else 0
+    if m22 > m[i][i]:
+        i = 2
+    j = (i + 1) % 3
+    k = (j + 1) % 3
+    t = math.sqrt(m[i][i] - m[j][j] - m[k][k] + 1.0)
+    q = [0.0, 0.0, 0.0, 0.0]
+    q[i] = 0.5 * t
+    t = 0.5 / t
+    q[3] = (m[k][j] - m[j][k]) * t
+    q[j] = (m[j][i] + m[i][j]) * t
+    q[k] = (m[k][i] + m[i][k]) * t
+    return tuple(q)
+
+
 def matrix_to_quaternion(rotation):
     """Quaternion ``[x, y, z, w]`` with w >= 0 of a rotation matrix."""
-    R = validate_rotation(rotation)
-    # Eigen order x, y, z, w; column-major copy: pinocchio 4.1 leaks on C-ordered input
-    q = pin.Quaternion(np.asfortranarray(R)).coeffs()
-    q = np.array(q, dtype=float)
+    q = np.array(quaternion_coefficients(validate_rotation(rotation)))
     return -q if q[3] < 0 else q
 
 

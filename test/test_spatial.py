@@ -44,6 +44,27 @@ def test_quaternion_matrix_round_trips():
         assert_close(spatial.quaternion_to_matrix(back), R, 2 * TO_QUATERNION + TO_MATRIX, 'R(q(R))')
 
 
+def test_quaternion_coefficients_are_eigens_in_every_branch():
+    """spatial.quaternion_coefficients (floats, the controller's outputs) against Eigen's
+    Quaternion(R) through pinocchio, in each of Shepperd's four branches: from the trace, and from
+    the largest diagonal element x, y or z (turns near 180 degrees, the identity's neighbourhood)."""
+    import pinocchio as pin
+    rng = np.random.default_rng(7)
+    axes = [np.array(a, dtype=float) for a in ((1, 0, 0), (0, 1, 0), (0, 0, 1))]
+    cases = [np.zeros(3), 1e-9 * rng.normal(size=3)]
+    cases += [np.pi * a + 1e-7 * rng.normal(size=3) for a in axes]           # trace <= 0: x, y, z
+    cases += [rng.normal(size=3) * rng.uniform(0.0, 3.1) for _ in range(300)]
+    branches = set()
+    for r in cases:
+        R = pin.exp3(r)
+        q = spatial.quaternion_coefficients(R)
+        expected = pin.Quaternion(np.asfortranarray(R)).coeffs()
+        assert_close(np.array(q), expected, TO_QUATERNION, f'q(exp3({r.tolist()}))')
+        assert all(type(value) is float for value in q)
+        branches.add('trace' if np.trace(R) > 0.0 else int(np.argmax(np.diag(R))))
+    assert branches == {'trace', 0, 1, 2}
+
+
 def test_quaternion_is_normalised_and_bad_ones_refused():
     assert_close(spatial.quaternion_to_matrix(3.0 * Q_Z90), RZ90, TO_MATRIX, 'R(3 q)')
     with pytest.raises(ValueError, match='is zero'):
