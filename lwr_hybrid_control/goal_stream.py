@@ -35,9 +35,15 @@ MIN_INTERVAL = 1e-4
 _ZERO3 = np.zeros(3)           # read only
 
 
-def _hermite(x0, v0, x1, v1, T, s):
+def _hermite_components(x0, v0, x1, v1):
+    """The per-component (x0, v0, x1, v1) float tuples of a segment, for :func:`_hermite`
+    (taken once per segment, not once per period)."""
+    return tuple(zip(x0.tolist(), v0.tolist(), x1.tolist(), v1.tolist()))
+
+
+def _hermite(components, T, s):
     """Position and velocity at s ∈ [0, 1] of the cubic Hermite from (x0, v0) to (x1, v1) over
-    T seconds (v0, v1 in units per second)."""
+    T seconds (v0, v1 in units per second); ``components``: :func:`_hermite_components`."""
     s2, s3 = s * s, s * s * s
     h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
     d00, d10, d01, d11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s
@@ -46,7 +52,7 @@ def _hermite(x0, v0, x1, v1, T, s):
     # d11 v1 (bit for bit), at a fifth of numpy's cost for 3-vectors (the 1 kHz path while streaming)
     a, b = h10 * T, h11 * T
     position, velocity = [], []
-    for x0_i, v0_i, x1_i, v1_i in zip(x0.tolist(), v0.tolist(), x1.tolist(), v1.tolist()):
+    for x0_i, v0_i, x1_i, v1_i in components:
         position.append(h00 * x0_i + a * v0_i + h01 * x1_i + b * v1_i)
         velocity.append((d00 * x0_i + d01 * x1_i) / T + d10 * v0_i + d11 * v1_i)
     return np.array(position), np.array(velocity)
@@ -119,9 +125,10 @@ class GoalStream:
         rest at the last goal of a stream that ended."""
         turn = pin.log3(rotation.dot(self.rotation.T))     # end rotation relative to the start
         rotating = bool(np.any(turn) or np.any(self.angular_velocity) or np.any(angular_velocity))
-        self._segment = (time, T, self.position.copy(), self.velocity.copy(), position, velocity.copy(),
-                         self.rotation.copy(), self.angular_velocity.copy(), turn, angular_velocity.copy(),
-                         rotating, final)
+        p0, v0, v1, w0, w1 = self.position.copy(), self.velocity.copy(), velocity.copy(), \
+            self.angular_velocity.copy(), angular_velocity.copy()
+        self._segment = (time, T, p0, v0, position, v1, self.rotation.copy(), w0, turn, w1, rotating, final,
+                         _hermite_components(p0, v0, position, v1), _hermite_components(_ZERO3, w0, turn, w1))
         self.moving = True
 
     # ------------------------------------------------------------------ output
@@ -130,14 +137,14 @@ class GoalStream:
         segment = self._segment
         if segment is None or time is None:
             return
-        t0, T, p0, v0, p1, v1, R0, w0, r1, w1, rotating, final = segment
+        t0, T, p0, v0, p1, v1, R0, w0, r1, w1, rotating, final, moving, turning = segment
         s = (time - t0) / T
         if s < 0.0:
             s = 0.0
         if s <= 1.0:
-            self.position, self.velocity = _hermite(p0, v0, p1, v1, T, s)
+            self.position, self.velocity = _hermite(moving, T, s)
             if rotating:
-                r, self.angular_velocity = _hermite(_ZERO3, w0, r1, w1, T, s)
+                r, self.angular_velocity = _hermite(turning, T, s)
                 self.rotation = pin.exp3(r).dot(R0)
             return
         # past the segment (the next goal is late): on at the end velocity for up to one interval
