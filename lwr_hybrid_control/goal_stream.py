@@ -137,12 +137,12 @@ class GoalStream:
         segment = self._segment
         if segment is None or time is None:
             return
-        t0, T, p0, v0, p1, v1, R0, w0, r1, w1, rotating, final, moving, turning = segment
+        t0, T, p0, v0, p1, v1, R0, w0, r1, w1, rotating, final, path, turning = segment
         s = (time - t0) / T
         if s < 0.0:
             s = 0.0
         if s <= 1.0:
-            self.position, self.velocity = _hermite(moving, T, s)
+            self.position, self.velocity = _hermite(path, T, s)
             if rotating:
                 r, self.angular_velocity = _hermite(turning, T, s)
                 self.rotation = pin.exp3(r).dot(R0)
