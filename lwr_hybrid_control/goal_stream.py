@@ -125,10 +125,11 @@ class GoalStream:
         rest at the last goal of a stream that ended."""
         turn = pin.log3(rotation.dot(self.rotation.T))     # end rotation relative to the start
         rotating = bool(np.any(turn) or np.any(self.angular_velocity) or np.any(angular_velocity))
-        p0, v0, v1, w0, w1 = self.position.copy(), self.velocity.copy(), velocity.copy(), \
-            self.angular_velocity.copy(), angular_velocity.copy()
-        self._segment = (time, T, p0, v0, position, v1, self.rotation.copy(), w0, turn, w1, rotating, final,
-                         _hermite_components(p0, v0, position, v1), _hermite_components(_ZERO3, w0, turn, w1))
+        v1, w1 = velocity.copy(), angular_velocity.copy()
+        # the start state enters through the curves' components only (floats, taken now)
+        self._segment = (time, T, position, v1, self.rotation.copy(), turn, w1, rotating, final,
+                         _hermite_components(self.position, self.velocity, position, v1),
+                         _hermite_components(_ZERO3, self.angular_velocity, turn, w1))
         self.moving = True
 
     # ------------------------------------------------------------------ output
@@ -137,7 +138,7 @@ class GoalStream:
         segment = self._segment
         if segment is None or time is None:
             return
-        t0, T, p0, v0, p1, v1, R0, w0, r1, w1, rotating, final, path, turning = segment
+        t0, T, p1, v1, R0, r1, w1, rotating, final, path, turning = segment
         s = (time - t0) / T
         if s < 0.0:
             s = 0.0
