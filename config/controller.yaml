@@ -183,7 +183,8 @@ controller:
     force_fade_time: 0.2
 
     # --- command conditioning ---------------------------------------------------------------------
-    # Rate limits of the impedance setpoint x_d towards the filtered goal pose: m/s and rad/s.
+    # Rate limits of the impedance setpoint x_d towards the filtered goal pose: m/s and rad/s
+    # (the linear one lowered while the TCP lags: limit_tcp_speed below).
     max_linear_speed: 0.6  # above the Table I path's peak speed (0.35 m/s at 2 s per segment)
     max_angular_speed: 0.5
     # Acceleration limits of x_d towards a goal that is not streamed (a single goal, a jump; see
@@ -193,6 +194,15 @@ controller:
     # only the speed limits apply. The Table I path accelerates at <= 0.55 m/s^2. Not in the paper.
     max_linear_acceleration: 2.0
     max_angular_acceleration: 4.0
+    # The TCP's speed too (not in the paper): the TCP lags an accelerating x_d by the inertia's share
+    # of the spring and, closing that lag when the acceleration ends, runs faster than x_d. The lag
+    # is predicted from x_d's own motion (the impedance along its way, lambda e'' + d e' + k e =
+    # lambda xdd_d + d (xdot_d - its low-passed feed); nothing measured, so a TCP held off x_d by a
+    # contact or a joint limit is not slowed for) and x_d's linear speed limit is lowered by
+    # min(sqrt(k/lambda), k/d) times it (lwr_hybrid_control/setpoint_limits.py). A goal behind the
+    # base, (0.8, 0, 0.5) from S, folds the elbow while x_d accelerates: the TCP lagged 22 mm and then
+    # ran at 0.73 m/s (1.22 x max_linear_speed); with this 0.66 m/s. false: x_d's own limits only.
+    limit_tcp_speed: true
     # The setpoint's leash (lwr_hybrid_control/setpoint_limits.py; not in the paper): along the
     # motion-controlled axes of Sigma_c the setpoint x_d leads the TCP by at most setpoint_leash [m]
     # and setpoint_leash_angle [rad]; the spring's pull saturates at K_x times these. A goal the arm

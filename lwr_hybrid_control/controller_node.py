@@ -161,6 +161,10 @@ _PARAMETERS = {
     'max_angular_acceleration': (ParameterType.PARAMETER_DOUBLE,
                                  'setpoint angular acceleration limit towards a goal that is not streamed, '
                                  'rad/s^2', (1e-3, 1e3)),
+    'limit_tcp_speed': (ParameterType.PARAMETER_BOOL,
+                        "the setpoint's linear speed limit is lowered by the speed at which the TCP would close "
+                        "the lag the setpoint's acceleration makes (predicted), so that the TCP too stays near "
+                        'max_linear_speed', None),
     'max_wrench_rate': (ParameterType.PARAMETER_DOUBLE, 'goal wrench rate limit, N/s (Nm/s)', (1e-3, 1e5)),
     'goal_stream_max_interval': (ParameterType.PARAMETER_DOUBLE,
                                  'goal poses at most this far apart [s] are a stream, interpolated into a '

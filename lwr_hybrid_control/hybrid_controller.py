@@ -59,9 +59,13 @@ from .measurement_filter import LowPass
 from .task_transition import (check_compliant_frame_reference, compliant_frame_pose, entering_axes, hand_over,
                               PressRamp, ReleaseRamp, same_task)
 from .setpoint_feed import MODES as FEEDFORWARD_MODES, SetpointFeed
-from .setpoint_limits import SetpointLeash
+from .setpoint_limits import SetpointLeash, TrackingLag, catch_up_speed_limit
 from .workspace import ElbowWorkspace
 
+#: The stiffness, damping and inertia along the setpoint's way that the TCP's predicted lag uses
+#: (limit_tcp_speed) are taken every this many moving periods: they change with the arm's
+#: configuration over tenths of a second, and taking them (~2 µs) costs more than the rest of the limit.
+LAG_GAINS_PERIODS = 10
 #: dt used for rate limits and integration is clamped to this (a stalled loop must not jump), s.
 MAX_STEP_DT = 0.02
 # Beyond any arm, and small enough that no product of the filters (Eq. 13-20) can overflow: the core
@@ -176,6 +180,7 @@ class ControllerConfig:
     max_angular_speed: float = _from_yaml('max_angular_speed')
     max_linear_acceleration: float = _from_yaml('max_linear_acceleration')
     max_angular_acceleration: float = _from_yaml('max_angular_acceleration')
+    limit_tcp_speed: bool = _from_yaml('limit_tcp_speed')
     max_wrench_rate: float = _from_yaml('max_wrench_rate')
     ft_timeout: float = _from_yaml('ft_timeout')
     joint_stiffness: list = _from_yaml('joint_stiffness')
@@ -307,6 +312,7 @@ class ControllerConfig:
                                              lambda v: _scalar(v, 'max_linear_acceleration', 0.0, True)),
             'max_angular_acceleration': check('max_angular_acceleration',
                                               lambda v: _scalar(v, 'max_angular_acceleration', 0.0, True)),
+            'limit_tcp_speed': check('limit_tcp_speed', lambda v: _flag(v, 'limit_tcp_speed')),
             'max_wrench_rate': check('max_wrench_rate', lambda v: _scalar(v, 'max_wrench_rate', 0.0, True)),
             'ft_timeout': check('ft_timeout', lambda v: _scalar(v, 'ft_timeout', 0.0, True)),
             'joint_stiffness': check('joint_stiffness', joint_stiffness),
@@ -384,6 +390,25 @@ def _quaternion(R):
     return np.array((x / norm, y / norm, z / norm, w / norm))
 
 
+def _quadratic_form(X, u):
+    """uᵀ X u of a 3x3 block (nested lists) and a unit 3-vector (floats)."""
+    u0, u1, u2 = u
+    (a, b, c), (d, e, f), (g, h, i) = X
+    return u0 * (a * u0 + b * u1 + c * u2) + u1 * (d * u0 + e * u1 + f * u2) + u2 * (g * u0 + h * u1 + i * u2)
+
+
+def _impedance_along(parts, u):
+    """The translational stiffness, damping and inertia (K_x, D_x, Λ of ``parts``; K_x a diagonal
+    (6,) or 6x6) along the unit 3-vector ``u`` (floats), base axes: uᵀ X u of each 3x3 block."""
+    K, D, Lambda = parts
+    if K.ndim == 1:
+        k0, k1, k2 = K[:3].tolist()
+        k = k0 * u[0] * u[0] + k1 * u[1] * u[1] + k2 * u[2] * u[2]
+    else:
+        k = _quadratic_form(K[:3, :3].tolist(), u)
+    return k, _quadratic_form(D[:3, :3].tolist(), u), _quadratic_form(Lambda[:3, :3].tolist(), u)
+
+
 class HybridController:
     """The controller core the ROS node wraps (see the module docstring for one period)."""
 
@@ -454,6 +479,10 @@ class HybridController:
         self.measured_wrench_compliant = np.zeros(6)
         self.ft_stale = True
         self._torque_parts = None                   # what τ_ic, τ_fc are made of (last period)
+        self._impedance_parts = None                # K_x, D_x, Λ of the last period, base axes
+        self._tracking_lag = TrackingLag()          # the TCP's lag the setpoint's motion makes (limit_tcp_speed)
+        self._lag_gains = None                      # (k, d, λ) along the setpoint's way (LAG_GAINS_PERIODS)
+        self._lag_gains_age = 0
         self.tau = np.zeros(robot.n)
 
     # ------------------------------------------------------------------ configuration
@@ -541,6 +570,9 @@ class HybridController:
         self._twist_time_constant = config.setpoint_velocity_time_constant
         self._v_max, self._w_max = config.max_linear_speed, config.max_angular_speed
         self._a_max, self._alpha_max = config.max_linear_acceleration, config.max_angular_acceleration
+        if config.limit_tcp_speed and not getattr(self, '_limit_tcp_speed', True):
+            self._tracking_lag.reset()              # switched on: predicted from now
+        self._limit_tcp_speed = config.limit_tcp_speed
         if self._stream is None:
             self._stream = GoalStream(config.goal_stream_max_interval, self._v_max, self._w_max)
         else:
@@ -782,6 +814,7 @@ class HybridController:
             return
         self._start_twist_blend(self.config.force_fade_time)
         self.setpoint_position, self.setpoint_rotation = handover.setpoint_position, handover.setpoint_rotation
+        self._tracking_lag.reset()                 # the setpoint on the TCP: no lag
         new_filter.set_reference(handover.reference_position, handover.reference_rotation)
         leaving_t, leaving_r = handover.leaving
         self._release_ramp = (ReleaseRamp(handover.leaving, self.tcp_position, self.tcp_rotation,
@@ -917,6 +950,7 @@ class HybridController:
             self._o_c = np.array(self._filter.compliant_position)
         self._filter.set_reference(p, R)
         self.setpoint_position, self.setpoint_rotation = p.copy(), R.copy()
+        self._tracking_lag.reset()
         if self._posture is None:
             self._posture = self._q_bar.copy()
         self._refilter_goal_pose()
@@ -978,8 +1012,24 @@ class HybridController:
         delta = goal_p - old_p
         d0, d1, d2 = delta.tolist()
         distance = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        reach = self._reach(stream.moving, math.sqrt(v0 * v0 + v1 * v1 + v2 * v2), self._v_max, self._a_max,
-                            distance, dt, shifted)
+        last_speed = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        speed_max = self._v_max
+        parts = self._impedance_parts
+        tracking = self._tracking_lag if self._limit_tcp_speed and parts is not None else None
+        if tracking is not None and distance > 0.0:
+            # the TCP's lag that the setpoint's acceleration made closes faster than the setpoint moves
+            u = (d0 / distance, d1 / distance, d2 / distance)
+            self._lag_gains_age += 1
+            if self._lag_gains_age >= LAG_GAINS_PERIODS or self._lag_gains is None:
+                self._lag_gains, self._lag_gains_age = _impedance_along(parts, u), 0
+            if not tracking.idle:
+                lag = tracking.along(u)
+                if lag > 0.0:
+                    speed_max = catch_up_speed_limit(speed_max, lag, *self._lag_gains)
+                    # (slowing at most at the acceleration limit: no step of the setpoint's speed)
+                    if speed_max < last_speed - self._a_max * dt:
+                        speed_max = last_speed - self._a_max * dt
+        reach = self._reach(stream.moving, last_speed, speed_max, self._a_max, distance, dt, shifted)
         if distance > reach:
             position = old_p + delta * (reach / distance)
             at_goal = False
@@ -1028,6 +1078,8 @@ class HybridController:
             twist[:] = 0.0
         self._setpoint_at_goal = at_goal
         self._setpoint_moved = True
+        if tracking is not None and self._lag_gains is not None:
+            tracking.step(twist.tolist(), self.damped_twist.tolist(), *self._lag_gains, dt, self._feed.translation)
 
     def _watch_setpoint_lead(self, dt):
         """x_d at rest at the goal: the leash still watches the TCP's distance from it (a TCP
@@ -1206,6 +1258,9 @@ class HybridController:
             if self._setpoint_moved:             # at the goal since the last period: ẋ_d = 0
                 self.setpoint_twist[:] = 0.0
                 self._setpoint_moved = False
+            if self._limit_tcp_speed and not self._tracking_lag.idle and self._lag_gains is not None:
+                self._tracking_lag.step(self.setpoint_twist.tolist(), self.damped_twist.tolist(),
+                                        *self._lag_gains, dt, self._feed.translation)   # the stop's lag closing
             self._watch_setpoint_lead(dt)
         if self._wrench_moving:
             self._advance_desired_wrench(dt)
@@ -1297,6 +1352,7 @@ class HybridController:
             _clip(tau, last - bound, last + bound, out=tau)        # = max(min(τ, hi), lo): lo < hi
         _clip(tau, self._torque_limits_negative, self._torque_limits, out=tau)
         self._torque_parts = (J, g, w_tcp, spring, tau_ff, tau_0, w_ns)
+        self._impedance_parts = (impedance.stiffness, D_x, Lambda)
         self.tau = tau
         self._last_tau = tau
         return tau.copy()

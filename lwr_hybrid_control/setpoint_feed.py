@@ -54,6 +54,7 @@ class SetpointFeed:
         ``time_constant`` s >= 0, accelerations > 0."""
         self.enabled = mode != 'off'
         self._first = 0 if mode == 'full' else 3          # 'rotation': ẍ_d's angular part only
+        self.translation = mode == 'full'                 # the linear part fed forward too
         self.time_constant = float(time_constant)
         self.motor_inertia = np.array(motor_inertia, dtype=float)
         self._a_max, self._alpha_max = float(max_linear_acceleration), float(max_angular_acceleration)

@@ -28,6 +28,24 @@ the full pull the arm crept on at ~1 mm/s for seconds (its Cartesian inertia, an
 is large near the singularity); with a fifth of it, it comes to rest. The report holds until a
 goal arrives that lies farther than the leash from the one reported (a new goal; the leash
 lengthens back over ``RELAX_TIME``).
+
+The leash bounds the spring's pull, not the TCP's speed. While the setpoint accelerates, the arm
+lags it by the inertia's share of the spring, λ a / k along the way (without the translational
+feed-forward, setpoint_feed.py); when the acceleration ends the impedance closes that lag and the
+TCP moves faster than the setpoint while it does: from a lag e at rest relative to the setpoint
+at up to ω e exp(−ζ arccos ζ / √(1 − ζ²)) (0.46 ω e at ζ = 0.7; ω = √(k/λ), ζ = d / (2√(kλ))), never
+faster than either ω e or (k / d) e. A goal behind the base, (0.8, 0, 0.5) from S, folds the elbow
+while the setpoint accelerates at 2 m/s²: the TCP lagged 22 mm and then ran at 0.73 m/s, 1.22 x
+``max_linear_speed``.
+
+:class:`TrackingLag` predicts that lag from the setpoint's own motion — the impedance along the
+setpoint's way driven by its acceleration and by the damper's delayed velocity feed — and
+:func:`catch_up_speed_limit` lowers the setpoint's speed limit by the bound on its closing speed,
+so that the setpoint's speed plus the TCP's catch-up stay within ``max_linear_speed``
+(``limit_tcp_speed``). Nothing of it is measured: a TCP held off the setpoint by what the model
+does not know (a contact it presses on, a joint limit, the gravity model's error, friction in a
+hole) is no lag that closes by itself, and the leash is its bound. Along the Table I path the
+predicted lag stays below 4 mm and the limit far above the path's speed.
 """
 import math
 
@@ -44,6 +62,74 @@ STALLED_SPEED = 0.01
 RESTING_LEAD = 0.2
 #: ... over this time (and lengthens back over the same when a new goal is given), s.
 RELAX_TIME = 0.5
+
+
+def catch_up_speed_limit(speed_max, lag, stiffness, damping, inertia):
+    """The setpoint's speed limit with the TCP ``lag`` m behind it along its way (module
+    docstring): ``speed_max`` less the bound on the speed at which the impedance along the way
+    (``stiffness`` N/m, ``damping`` N s/m, ``inertia`` kg) closes the lag, min(√(k/λ), k/d) x lag;
+    at least 0. ``speed_max`` itself for no lag (or the TCP ahead) or no stiffness."""
+    if not (lag > 0.0 and stiffness > 0.0):
+        return speed_max
+    rate = math.sqrt(stiffness / inertia) if inertia > 0.0 else math.inf
+    if damping > 0.0 and stiffness < rate * damping:
+        rate = stiffness / damping
+    return max(0.0, speed_max - rate * lag) if math.isfinite(rate) else 0.0
+
+
+class TrackingLag:
+    """The TCP's lag behind the setpoint that the setpoint's motion alone makes (module docstring):
+
+        λ ë + d ė + k e = λ ẍ_d + d (ẋ_d − ẋ_d,fed),
+
+    e the lag (3, base axes), ẍ_d the setpoint's acceleration (the change of its twist per period),
+    ẋ_d,fed the velocity feed the damper subtracts (low-passed), with the stiffness, damping and
+    inertia along the setpoint's way (the same for every axis); backward Euler (stable for any
+    gains and period), on plain floats (a period's hot path). ``lag`` and ``rate`` (ė, lists of 3
+    floats) are the state; :attr:`idle` when both and the setpoint's twist are zero (then
+    :meth:`step` needs not be called)."""
+
+    def __init__(self):
+        self.reset()
+
+    def reset(self):
+        """No lag (at the start, when the setpoint is put on the TCP)."""
+        self.lag = [0.0, 0.0, 0.0]
+        self.rate = [0.0, 0.0, 0.0]
+        self._twist = (0.0, 0.0, 0.0)
+        self.idle = True
+
+    def step(self, twist, fed, stiffness, damping, inertia, dt, accelerated=False):
+        """One period ``dt`` s: ``twist`` the setpoint's linear velocity this period, ``fed`` the
+        damper's (the first 3 floats of each, m/s, base axes). ``accelerated``: the setpoint's linear
+        acceleration is fed forward (``inertia_feedforward: full``), the arm accelerates with it:
+        no λ ẍ_d term."""
+        if not (dt > 0.0 and inertia > 0.0):
+            return
+        a, b = damping / inertia, stiffness / inertia
+        scale = 1.0 / (1.0 + dt * a + dt * dt * b)
+        # [1, -dt; dt b, 1 + dt a] [e; ė]' = [e; ė + dt drive], per axis (unrolled: the hot path)
+        t0, t1, t2 = twist[0], twist[1], twist[2]
+        e0, e1, e2 = self.lag
+        r0, r1, r2 = self.rate
+        drive0, drive1, drive2 = a * (t0 - fed[0]), a * (t1 - fed[1]), a * (t2 - fed[2])
+        if not accelerated:
+            l0, l1, l2 = self._twist
+            drive0 += (t0 - l0) / dt
+            drive1 += (t1 - l1) / dt
+            drive2 += (t2 - l2) / dt
+        r0 = (r0 + dt * (drive0 - b * e0)) * scale
+        r1 = (r1 + dt * (drive1 - b * e1)) * scale
+        r2 = (r2 + dt * (drive2 - b * e2)) * scale
+        e0, e1, e2 = e0 + dt * r0, e1 + dt * r1, e2 + dt * r2
+        self.lag, self.rate, self._twist = [e0, e1, e2], [r0, r1, r2], (t0, t1, t2)
+        self.idle = (t0 == 0.0 and t1 == 0.0 and t2 == 0.0
+                     and max(abs(e0), abs(e1), abs(e2), abs(r0), abs(r1), abs(r2)) <= 1e-9)
+
+    def along(self, direction):
+        """The lag along ``direction`` (a unit 3-vector: 3 floats), m."""
+        lag = self.lag
+        return lag[0] * direction[0] + lag[1] * direction[1] + lag[2] * direction[2]
 
 
 class SetpointLeash:

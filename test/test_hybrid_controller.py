@@ -34,12 +34,14 @@ def equilibrium(robot, q=START):
     return q + robot.gravity(q) / robot.K
 
 
-# the setpoint's leash (setpoint_limits.py) slack: tests that hold θ fixed while the setpoint moves
-# centimetres away test the spring and the damper, not the leash
-NO_LEASH = {'setpoint_leash': 10.0, 'setpoint_leash_angle': 10.0}
-# the setpoint steps to the speed limits towards a single goal (no acceleration ramp): the tests
-# below were written for that profile; the ramp has its own tests
-STEP_TO_SPEED = {'max_linear_acceleration': 1e6, 'max_angular_acceleration': 1e6}
+# the setpoint's leash (setpoint_limits.py) slack and no catch-up limit: tests that hold θ fixed
+# (with a θ̇ of a TCP moving with the setpoint) while the setpoint moves centimetres away test the
+# spring and the damper, not the setpoint's limits relative to the TCP
+NO_LEASH = {'setpoint_leash': 10.0, 'setpoint_leash_angle': 10.0, 'limit_tcp_speed': False}
+# the setpoint steps to the speed limits towards a single goal (no acceleration ramp, and no
+# lowering for the lag such a step would make the TCP lag by: limit_tcp_speed): the tests below
+# were written for that profile; the ramp and the TCP speed limit have their own tests
+STEP_TO_SPEED = {'max_linear_acceleration': 1e6, 'max_angular_acceleration': 1e6, 'limit_tcp_speed': False}
 def contraction(robot, q):
     """An upper bound on L = |K⁻¹ ∂g/∂q|₂ of the q̄ iteration T(q) = θ − K⁻¹ g(q) near q: twice its
     value at q (the iterates stay within 1e-3 rad, where ∂g/∂q changes by far less than that)."""

@@ -21,7 +21,8 @@ from lwr_hybrid_control import spatial
 from lwr_hybrid_control.harness import System
 from lwr_hybrid_control.messages import pose_values
 from lwr_hybrid_control.robot import RobotModel
-from lwr_hybrid_control.setpoint_limits import OUT_OF_REACH_TIME, RELAX_TIME, RESTING_LEAD, SetpointLeash
+from lwr_hybrid_control.setpoint_limits import (OUT_OF_REACH_TIME, RELAX_TIME, RESTING_LEAD, SetpointLeash,
+                                                 TrackingLag, catch_up_speed_limit)
 from lwr_hybrid_control.workspace import ElbowWorkspace
 
 MOTION = np.ones(6, dtype=bool)
@@ -116,6 +117,75 @@ def test_a_tcp_stalled_by_a_surface_it_presses_on_is_not_out_of_reach():
             leash.apply(goal, np.eye(3), goal, np.eye(3), np.zeros(3), np.eye(3), None, 0.001,
                         measured_force=measured)
         assert leash.out_of_reach == reported, force
+
+
+@pytest.mark.parametrize('zeta', [0.0, 0.1, 0.3, 0.7, 1.0, 2.0, 5.0])
+def test_the_catch_up_bound_holds_for_an_impedance_released_from_a_lag(zeta):
+    """λ ë + d ė + k e = 0 from a lag e0 at rest (the TCP behind a setpoint that stopped
+    accelerating), stepped by its exact transition matrix: the fastest closing speed is the closed
+    form ω e0 exp(−ζ arccos ζ / √(1 − ζ²)) and never above what catch_up_speed_limit takes off the
+    speed limit, min(ω, k/d) e0."""
+    k, lam, e0, v_max = 1500.0, 9.0, 0.02, 0.6
+    omega = np.sqrt(k / lam)
+    d = 2.0 * zeta * np.sqrt(k * lam)
+    span = 4.0 / omega * max(1.0, 2.0 * zeta)            # past the fastest closing
+    n = 40000
+    A = np.array([[0.0, 1.0], [-k / lam, -d / lam]]) * (span / n)
+    step, term = np.eye(2), np.eye(2)
+    for j in range(1, 25):                               # exp(A h) by its series: |A h| < 0.01
+        term = term.dot(A) / j
+        step = step + term
+    (a, b), (c, f) = step.tolist()
+    e, v, fastest = e0, 0.0, 0.0
+    for _ in range(n):
+        e, v = a * e + b * v, c * e + f * v
+        fastest = max(fastest, -v)
+    taken = v_max - catch_up_speed_limit(v_max, e0, k, d, lam)
+    if zeta < 1.0:
+        closed_form = omega * e0 * np.exp(-zeta * np.arccos(zeta) / np.sqrt(1.0 - zeta ** 2))
+        np.testing.assert_allclose(fastest, closed_form, rtol=1e-6)   # the grid's sampling of the peak
+    assert fastest <= taken
+    np.testing.assert_allclose(taken, e0 * min(omega, k / d) if d > 0 else e0 * omega, rtol=1e-12)
+
+
+def test_the_catch_up_limit_leaves_a_tcp_that_keeps_up_and_never_goes_below_zero():
+    assert catch_up_speed_limit(0.6, 0.0, 1500.0, 160.0, 9.0) == 0.6          # no lag
+    assert catch_up_speed_limit(0.6, -0.01, 1500.0, 160.0, 9.0) == 0.6        # the TCP ahead
+    assert catch_up_speed_limit(0.6, 0.01, 0.0, 160.0, 9.0) == 0.6            # no spring along it
+    assert catch_up_speed_limit(0.6, 1.0, 1500.0, 160.0, 9.0) == 0.0          # 1 m behind: stop
+    # 2 mm behind: 0.6 - 9.375 x 0.002 m/s (k/d 9.375 < ω 12.9)
+    assert catch_up_speed_limit(0.6, 0.002, 1500.0, 160.0, 9.0) == pytest.approx(0.58125, abs=1e-12)
+    # ζ = 0.1: ω = 12.9 < k/d = 64.5 bounds it
+    d = 0.2 * np.sqrt(1500.0 * 9.0)
+    assert catch_up_speed_limit(0.6, 0.002, 1500.0, d, 9.0) == pytest.approx(0.6 - np.sqrt(1500.0 / 9.0) * 0.002,
+                                                                              abs=1e-12)
+
+
+def test_the_tracking_lag_is_the_impedance_driven_by_the_setpoint_alone():
+    """The model's lag along a setpoint that accelerates at a (the damper fed with its velocity):
+    λ a / k while it accelerates (the steady state of the backward-Euler recursion, exact to
+    rounding), back to zero at constant speed, then idle at rest; with the damper on the absolute
+    velocity (Eq. 5 as printed: fed = 0) the lag at constant speed v is d v / k."""
+    k, d, lam, dt, a = 1500.0, 160.0, 9.0, 0.001, 2.0
+    x = (1.0, 0.0, 0.0)
+    for fed_by in ('twist', 'nothing'):
+        lag = TrackingLag()
+        v = 0.0
+        for _ in range(4000):                         # 4 s at 2 m/s² (linear: no limit; e^-ζωt 2e-16)
+            v += a * dt
+            lag.step((v, 0.0, 0.0), (v, 0.0, 0.0) if fed_by == 'twist' else (0.0, 0.0, 0.0), k, d, lam, dt)
+        steady = lam * a / k + (d * v / k if fed_by == 'nothing' else 0.0)
+        if fed_by == 'twist':
+            assert lag.along(x) == pytest.approx(steady, rel=1e-9)
+        for _ in range(3000):                         # 3 s at constant speed
+            lag.step((v, 0.0, 0.0), (v, 0.0, 0.0) if fed_by == 'twist' else (0.0, 0.0, 0.0), k, d, lam, dt)
+        assert lag.along(x) == pytest.approx(0.0 if fed_by == 'twist' else d * v / k, abs=1e-9)
+        assert lag.lag[1:] == [0.0, 0.0] and not lag.idle
+    lag = TrackingLag()
+    lag.step((0.1, 0.0, 0.0), (0.1, 0.0, 0.0), k, d, lam, dt)
+    for _ in range(5000):
+        lag.step((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), k, d, lam, dt)
+    assert lag.idle
 
 
 # ------------------------------------------------------------------ closed loop, through the nodes
@@ -249,10 +319,9 @@ def test_a_goal_behind_the_base_folds_the_arm_against_its_limit_and_it_rests(beh
     assert any('out of reach' in text and '(0.8, 0, 0.5)' in text for text in warnings), warnings
 
 
-@pytest.mark.xfail(strict=True, reason='the TCP peaks at 0.73 m/s, 1.22 x max_linear_speed, as the elbow folds '
-                                       'at 2.6 rad/s (issue 17; docs/transitions.md)')
 def test_a_goal_behind_the_base_keeps_the_tcp_speed_bound(behind_the_base):
-    """While the TCP is still on its way (0.9 s after the goal, 20 cm from S) it overshoots the
-    setpoint's 0.6 m/s: the spring catches up the 2.3 cm lag the setpoint's acceleration (2 m/s²)
-    left while the elbow folds; the TCP speed bound 1.2 x max_linear_speed is not met by 2 %."""
+    """While the TCP is still on its way (0.9 s after the goal, 20 cm from S) the elbow folds and
+    the TCP lags the accelerating setpoint by ~2 cm; closing that lag it ran at 0.73 m/s, 1.22 x
+    max_linear_speed (the old code; a strict xfail). The setpoint now slows by the catch-up speed
+    of the lag its acceleration makes (setpoint_limits.TrackingLag, catch_up_speed_limit): 0.66 m/s."""
     assert behind_the_base[2].max() <= 1.2 * V_MAX

@@ -11,8 +11,9 @@ approaching and then in contact (approach bound), streamed goals (goal stream), 
 moves and is leashed, the workspace's wrist sphere, the inertia feed-forward, the measurement
 low-passes, stiffness and damping ramps, a force -> motion hand-over (release shaping), a rotated
 compliant frame with the moment about o_c and the tool's weight compensated, a general task
-model (a screw) and stale F/T data. Re-recorded once since, by intent: the release shaping capped
-by the speed limits (the press-z scenario's hand-over moved 0.2 Nm).
+model (a screw) and stale F/T data. Re-recorded twice since, by intent: the release shaping capped
+by the speed limits (the press-z scenario's hand-over moved 0.2 Nm), and the setpoint's catch-up
+speed limit (``limit_tcp_speed``: press-z moved 0.009 Nm; the other two within 1e-11 Nm).
 
 Tolerance: the step's rounding is that of the eigendecomposition of Λ⁻¹ = J M⁻¹ Jᵀ (relative
 error ~ n eps cond(Λ⁻¹) in Λ and Λ^½), carried to τ by products of entries up to max|τ|;
