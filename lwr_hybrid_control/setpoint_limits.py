@@ -44,8 +44,9 @@ setpoint's way driven by its acceleration and by the damper's delayed velocity f
 so that the setpoint's speed plus the TCP's catch-up stay within ``max_linear_speed``
 (``limit_tcp_speed``). Nothing of it is measured: a TCP held off the setpoint by what the model
 does not know (a contact it presses on, a joint limit, the gravity model's error, friction in a
-hole) is no lag that closes by itself, and the leash is its bound. Along the Table I path the
-predicted lag stays below 4 mm and the limit far above the path's speed.
+hole) is no lag that closes by itself, and the leash is its bound. The Table I path (streamed, up
+to 0.35 m/s and 0.55 m/s²) stays below the lowered limit: the Sec. V experiments are unchanged
+(docs/transitions.md).
 """
 import math
 
