@@ -410,9 +410,11 @@ def test_plate_removed_in_contact_then_the_robot_is_brought_back(ros_context):
         # brings it back like any goal 0.2 m away (0.33 s at max_linear_speed, then the overshoot
         # of stopping from 0.6 m/s at K_z 500, 2.5 cm, settles) into the dead band of the motors'
         # Coulomb friction (0.1-0.5 Nm, config/sim.yaml, over levers of ~0.5 m: 1-2 N, up to 4 mm at
-        # K_z 500; it stops 3 mm above S coming from above, 2 mm below coming from below)
+        # K_z 500 and 1.3 mm at K_x, K_y 1500, per axis; it stops 3.5-3.8 mm above S coming from above,
+        # 2 mm below coming from below, 1 mm off in x and y)
         _run(system, t_back + 1.6)
-        assert np.linalg.norm(_tcp(system) - START) < 0.004
+        off = np.abs(_tcp(system) - START)
+        assert off[2] < 2.0 / 500.0 and off[:2].max() < 2.0 / 1500.0, off
         # bumpless: the force law's output and the spring move together, the setpoint rate-limited
         assert _max_step(_torques(system)[len(tau) - 1:]) < 0.5 * reaction
     finally:
