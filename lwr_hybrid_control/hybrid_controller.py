@@ -1078,8 +1078,6 @@ class HybridController:
             twist[:] = 0.0
         self._setpoint_at_goal = at_goal
         self._setpoint_moved = True
-        if tracking is not None and self._lag_gains is not None:
-            tracking.step(twist.tolist(), self.damped_twist.tolist(), *self._lag_gains, dt, self._feed.translation)
 
     def _watch_setpoint_lead(self, dt):
         """x_d at rest at the goal: the leash still watches the TCP's distance from it (a TCP
@@ -1252,16 +1250,18 @@ class HybridController:
         # (2) filtered goals (cached) followed by the rate-limited setpoint and desired wrench
         if self._release_ramp is not None:           # after a force -> motion hand-over
             self._shape_released_goal(time)
-        if not self._setpoint_at_goal:
+        moving = not self._setpoint_at_goal
+        if moving:
             self._advance_setpoint(dt)
         else:
             if self._setpoint_moved:             # at the goal since the last period: ẋ_d = 0
                 self.setpoint_twist[:] = 0.0
                 self._setpoint_moved = False
-            if self._limit_tcp_speed and not self._tracking_lag.idle and self._lag_gains is not None:
-                self._tracking_lag.step(self.setpoint_twist.tolist(), self.damped_twist.tolist(),
-                                        *self._lag_gains, dt, self._feed.translation)   # the stop's lag closing
             self._watch_setpoint_lead(dt)
+        # the TCP's predicted lag (limit_tcp_speed): while x_d moves, and at rest until it has closed
+        if self._limit_tcp_speed and self._lag_gains is not None and (moving or not self._tracking_lag.idle):
+            self._tracking_lag.step(self.setpoint_twist.tolist(), self.damped_twist.tolist(), *self._lag_gains, dt,
+                                    self._feed.translation)
         if self._wrench_moving:
             self._advance_desired_wrench(dt)
             if self._press_ramp is not None:          # after a hand-over: the press follows F_d

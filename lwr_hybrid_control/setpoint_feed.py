@@ -49,12 +49,16 @@ class SetpointFeed:
         self._accelerating = False
         self.set_limits(mode, motor_inertia, time_constant, max_linear_acceleration, max_angular_acceleration)
 
+    @property
+    def translation(self):
+        """Whether the linear part of ẍ_d is fed forward too (mode 'full')."""
+        return self._first == 0
+
     def set_limits(self, mode, motor_inertia, time_constant, max_linear_acceleration, max_angular_acceleration):
         """Validated by the caller: ``mode`` one of MODES, ``motor_inertia`` (n,) kg m² >= 0,
         ``time_constant`` s >= 0, accelerations > 0."""
         self.enabled = mode != 'off'
         self._first = 0 if mode == 'full' else 3          # 'rotation': ẍ_d's angular part only
-        self.translation = mode == 'full'                 # the linear part fed forward too
         self.time_constant = float(time_constant)
         self.motor_inertia = np.array(motor_inertia, dtype=float)
         self._a_max, self._alpha_max = float(max_linear_acceleration), float(max_angular_acceleration)

@@ -34,10 +34,9 @@ def equilibrium(robot, q=START):
     return q + robot.gravity(q) / robot.K
 
 
-# the setpoint's leash (setpoint_limits.py) slack and no catch-up limit: tests that hold θ fixed
-# (with a θ̇ of a TCP moving with the setpoint) while the setpoint moves centimetres away test the
-# spring and the damper, not the setpoint's limits relative to the TCP
-NO_LEASH = {'setpoint_leash': 10.0, 'setpoint_leash_angle': 10.0, 'limit_tcp_speed': False}
+# the setpoint's leash (setpoint_limits.py) slack: tests that hold θ fixed while the setpoint moves
+# centimetres away test the spring and the damper, not the leash
+NO_LEASH = {'setpoint_leash': 10.0, 'setpoint_leash_angle': 10.0}
 # the setpoint steps to the speed limits towards a single goal (no acceleration ramp, and no
 # lowering for the lag such a step would make the TCP lag by: limit_tcp_speed): the tests below
 # were written for that profile; the ramp and the TCP speed limit have their own tests
